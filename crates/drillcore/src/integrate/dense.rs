@@ -1,0 +1,72 @@
+//! The 4th-order continuous extension of Dormand–Prince 5(4) (Hairer's `CONTD5`).
+//!
+//! On an accepted step `[t, t + h]` the interpolant is
+//! `y(t + θh) = r1 + θ (r2 + (1 − θ) (r3 + θ (r4 + (1 − θ) r5)))`, built from the stages
+//! without extra function evaluations. It matches `y(t)`, `y(t+h)`, `f(t)`, `f(t+h)` exactly.
+
+use nalgebra::SVector;
+
+use super::tableau::D;
+
+/// Dense output of one accepted step.
+#[derive(Clone, Debug)]
+pub struct Dense<const N: usize> {
+    /// Start of the step.
+    pub t0: f64,
+    /// Step size.
+    pub h: f64,
+    r: [SVector<f64, N>; 5],
+}
+
+impl<const N: usize> Dense<N> {
+    /// An empty interpolant (step of size zero at `t0`), overwritten by [`Dense::build`].
+    pub fn new(t0: f64, y0: &SVector<f64, N>) -> Self {
+        let z = SVector::zeros();
+        Self {
+            t0,
+            h: 0.0,
+            r: [*y0, z, z, z, z],
+        }
+    }
+
+    /// Builds the interpolant of the step from `y0` to `y1` with stages `k[0..7]`
+    /// (`k[6] = f(t0 + h, y1)`, the FSAL stage).
+    pub fn build(
+        &mut self,
+        t0: f64,
+        h: f64,
+        y0: &SVector<f64, N>,
+        y1: &SVector<f64, N>,
+        k: &[SVector<f64, N>; 7],
+    ) {
+        self.t0 = t0;
+        self.h = h;
+        let ydiff = y1 - y0;
+        let bspl = k[0] * h - ydiff;
+        self.r[0] = *y0;
+        self.r[1] = ydiff;
+        self.r[4] =
+            (k[0] * D[0] + k[2] * D[2] + k[3] * D[3] + k[4] * D[4] + k[5] * D[5] + k[6] * D[6]) * h;
+        self.r[3] = ydiff - k[6] * h - bspl;
+        self.r[2] = bspl;
+    }
+
+    /// End of the step.
+    #[inline]
+    pub fn t1(&self) -> f64 {
+        self.t0 + self.h
+    }
+
+    /// The interpolated state at `t` (meant for `t` inside the step).
+    #[inline]
+    pub fn eval(&self, t: f64) -> SVector<f64, N> {
+        let s = if self.h == 0.0 {
+            0.0
+        } else {
+            (t - self.t0) / self.h
+        };
+        let s1 = 1.0 - s;
+        let [r1, r2, r3, r4, r5] = &self.r;
+        r1 + (r2 + (r3 + (r4 + r5 * s1) * s) * s1) * s
+    }
+}

@@ -1,0 +1,380 @@
+//! The driver: steps, emits outputs from the dense output, locates events, applies jumps and
+//! restarts the stepper after them.
+
+use nalgebra::SVector;
+
+use super::dopri5::Dopri5;
+use super::error::SolveError;
+use super::events::{self, EventScratch, Guard};
+use super::system::{Jump, System};
+
+/// Integration options. Every field states its valid range; [`Options::validate`] checks them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Options<const N: usize> {
+    /// Relative tolerance per component, `> 0` and finite.
+    pub rtol: SVector<f64, N>,
+    /// Absolute tolerance per component, `> 0` and finite.
+    pub atol: SVector<f64, N>,
+    /// Largest step, `> 0` (may be infinite: then bounded by the time span).
+    pub max_step: f64,
+    /// First step; `None` chooses it by Hairer's algorithm. If given, `> 0` and finite.
+    pub first_step: Option<f64>,
+    /// Budget of step attempts (accepted and rejected), `≥ 1`.
+    pub max_steps: usize,
+    /// Absolute floor of the step size, `≥ 0`; below it (or below 10 ulp of `t`) the
+    /// integration fails with [`SolveError::StepSizeTooSmall`].
+    pub min_step: f64,
+    /// Interior points per step at which the event functions are sampled in addition to the
+    /// step ends, `≥ 0`; two crossings between consecutive samples are not seen.
+    pub event_samples: usize,
+    /// Absolute time tolerance of event location, `> 0` (the refinement stops at
+    /// `event_tol + 4 ε |t|`).
+    pub event_tol: f64,
+    /// Number of events that, occurring within `zeno_window`, count as accumulating, `≥ 2`.
+    pub zeno_events: usize,
+    /// Time window of the accumulation test, `≥ 0` (0 disables it).
+    pub zeno_window: f64,
+    /// Run Hairer's stiffness test every this many accepted steps, `0` = never.
+    pub stiffness_check: usize,
+}
+
+impl<const N: usize> Options<N> {
+    /// Scalar tolerances and defaults for the rest.
+    pub fn new(rtol: f64, atol: f64) -> Self {
+        Self {
+            rtol: SVector::repeat(rtol),
+            atol: SVector::repeat(atol),
+            max_step: f64::INFINITY,
+            first_step: None,
+            max_steps: 10_000_000,
+            min_step: 0.0,
+            event_samples: 2,
+            event_tol: 1e-12,
+            zeno_events: 100,
+            zeno_window: 1e-6,
+            stiffness_check: 1000,
+        }
+    }
+
+    /// Checks every field against its documented range.
+    pub fn validate(&self) -> Result<(), SolveError> {
+        let bad = |name, value, allowed| {
+            Err(SolveError::InvalidOption {
+                name,
+                value,
+                allowed,
+            })
+        };
+        for (name, v) in [("rtol", &self.rtol), ("atol", &self.atol)] {
+            if let Some(&x) = v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+                return bad(name, x, "finite and > 0");
+            }
+        }
+        if self.max_step.is_nan() || self.max_step <= 0.0 {
+            return bad("max_step", self.max_step, "> 0");
+        }
+        if let Some(h) = self.first_step {
+            if !(h.is_finite() && h > 0.0) {
+                return bad("first_step", h, "finite and > 0");
+            }
+        }
+        if self.max_steps == 0 {
+            return bad("max_steps", 0.0, ">= 1");
+        }
+        if !(self.min_step.is_finite() && self.min_step >= 0.0) {
+            return bad("min_step", self.min_step, "finite and >= 0");
+        }
+        if !(self.event_tol.is_finite() && self.event_tol > 0.0) {
+            return bad("event_tol", self.event_tol, "finite and > 0");
+        }
+        if self.zeno_events < 2 {
+            return bad("zeno_events", self.zeno_events as f64, ">= 2");
+        }
+        if !(self.zeno_window.is_finite() && self.zeno_window >= 0.0) {
+            return bad("zeno_window", self.zeno_window, "finite and >= 0");
+        }
+        Ok(())
+    }
+}
+
+/// Integration counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Evaluations of the right-hand side.
+    pub n_rhs: usize,
+    /// Accepted steps.
+    pub n_accepted: usize,
+    /// Rejected steps (after the first accepted one, as counted by `dopri5.f`).
+    pub n_rejected: usize,
+    /// Events handled.
+    pub n_events: usize,
+    /// Hairer's stiffness test found the problem stiff (15 consecutive stiff verdicts).
+    pub stiff: bool,
+}
+
+/// One handled event.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EventHit {
+    /// Time of the crossing.
+    pub t: f64,
+    /// Index of the event function.
+    pub index: usize,
+}
+
+/// How an integration ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Termination {
+    /// `t_end` was reached.
+    Completed,
+    /// The jump map of event `index` asked to stop at `t`.
+    Stopped {
+        /// Event time.
+        t: f64,
+        /// Event index.
+        index: usize,
+    },
+}
+
+/// The result of [`solve`].
+#[derive(Clone, Debug)]
+pub struct Outcome<const N: usize> {
+    /// Final time.
+    pub t: f64,
+    /// Final state.
+    pub y: SVector<f64, N>,
+    /// Counters.
+    pub stats: Stats,
+    /// Every handled event, in time order.
+    pub events: Vec<EventHit>,
+    /// How it ended.
+    pub termination: Termination,
+}
+
+/// Outputs at requested times collected by [`solve_dense`].
+#[derive(Clone, Debug)]
+pub struct Solution<const N: usize> {
+    /// Output times (those reached).
+    pub t: Vec<f64>,
+    /// States at the output times.
+    pub y: Vec<SVector<f64, N>>,
+    /// Final state, statistics and events.
+    pub outcome: Outcome<N>,
+}
+
+/// Times of the most recent events, to detect accumulation (Zeno behaviour).
+struct EventRate {
+    times: Vec<f64>,
+    next: usize,
+    filled: bool,
+    window: f64,
+}
+
+impl EventRate {
+    fn new(capacity: usize, window: f64) -> Self {
+        Self {
+            times: vec![0.0; capacity],
+            next: 0,
+            filled: false,
+            window,
+        }
+    }
+
+    /// Records an event at `t`; fails if the window holds too many.
+    fn record(&mut self, t: f64) -> Result<(), SolveError> {
+        let oldest = self.times[self.next];
+        self.times[self.next] = t;
+        self.next = (self.next + 1) % self.times.len();
+        self.filled |= self.next == 0;
+        if self.filled && t - oldest < self.window {
+            return Err(SolveError::EventAccumulation {
+                t,
+                events: self.times.len(),
+                window: self.window,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Factor on the root tolerance that sets the re-fire guard after an event.
+const GUARD_FACTOR: f64 = 10.0;
+
+/// Integrates `sys` from `(t0, y0)` to `t_end`.
+///
+/// At each of the non-decreasing times `t_out` (inside `[t0, t_end]`) calls
+/// `out(sys, t, y)` with the state from the dense output, so outputs cost no extra steps.
+/// Outputs at times up to and including an event time are emitted before the jump.
+///
+/// Events: after each accepted step the event functions are compared at the step ends and at
+/// `opts.event_samples` interior points; the earliest crossing is refined on the interpolant,
+/// every event that has crossed by then fires (earliest root first) through
+/// [`System::jump`], and the stepper restarts with a fresh derivative (and, after
+/// [`Jump::Reset`], a fresh step size).
+pub fn solve<const N: usize, S: System<N>>(
+    sys: &mut S,
+    t0: f64,
+    y0: SVector<f64, N>,
+    t_end: f64,
+    t_out: &[f64],
+    opts: &Options<N>,
+    out: &mut dyn FnMut(&S, f64, &SVector<f64, N>),
+) -> Result<Outcome<N>, SolveError> {
+    opts.validate()?;
+    if !(t0.is_finite() && t_end.is_finite() && t_end > t0) {
+        return Err(SolveError::InvalidTimeSpan { t0, t_end });
+    }
+    let mut previous = t0;
+    for (index, &t) in t_out.iter().enumerate() {
+        if !(t >= previous && t <= t_end) {
+            return Err(SolveError::InvalidOutputTime { index, t });
+        }
+        previous = t;
+    }
+    if let Some(index) = y0.iter().position(|v| !v.is_finite()) {
+        return Err(SolveError::NonFiniteInitialState {
+            index,
+            value: y0[index],
+        });
+    }
+
+    let mut stepper = Dopri5::new(sys, t0, y0, t_end, opts)?;
+    let n_events = sys.n_events();
+    let mut scratch = EventScratch::new(n_events);
+    let mut rate = EventRate::new(opts.zeno_events, opts.zeno_window);
+    let mut hits = Vec::new();
+    let mut guard = Guard::default();
+    let mut next_out = 0;
+    sys.events(t0, &y0, &mut scratch.g_prev);
+
+    while stepper.t < t_end {
+        stepper.step(sys, t_end, opts)?;
+        if n_events > 0 {
+            sys.events(stepper.t, &stepper.y, &mut scratch.g_end);
+        }
+        let found = n_events > 0
+            && events::locate(
+                sys,
+                &stepper.dense,
+                opts.event_samples,
+                opts.event_tol,
+                &guard,
+                &mut scratch,
+            );
+        if !found {
+            emit(sys, &stepper, t_out, &mut next_out, stepper.t, out);
+            std::mem::swap(&mut scratch.g_prev, &mut scratch.g_end);
+            guard.mask = 0;
+            continue;
+        }
+
+        // The earliest crossing; every event that has crossed by then fires with it.
+        let t_event = scratch.roots[0].0;
+        emit(sys, &stepper, t_out, &mut next_out, t_event, out);
+        let mut y = stepper.dense.eval(t_event);
+        let mut reset = false;
+        if scratch.roots.len() > 1 {
+            scratch.evaluate_at(sys, t_event, &y);
+        }
+        guard = Guard {
+            mask: 0,
+            until: t_event + GUARD_FACTOR * (opts.event_tol + 4.0 * f64::EPSILON * t_event.abs()),
+        };
+        for k in 0..scratch.roots.len() {
+            let (t_root, index) = scratch.roots[k];
+            if t_root > t_event && !scratch.crossed_by(sys, index) {
+                continue;
+            }
+            stepper.stats.n_events += 1;
+            hits.push(EventHit { t: t_event, index });
+            if index < 64 {
+                guard.mask |= 1 << index;
+            }
+            match sys.jump(index, t_event, &mut y) {
+                Jump::Continue => {}
+                Jump::Reset => reset = true,
+                Jump::Stop => {
+                    return Ok(Outcome {
+                        t: t_event,
+                        y,
+                        stats: stepper.stats,
+                        events: hits,
+                        termination: Termination::Stopped { t: t_event, index },
+                    });
+                }
+            }
+            rate.record(t_event)?;
+        }
+        if !y.iter().all(|v| v.is_finite()) {
+            return Err(SolveError::NonFinite { t: t_event });
+        }
+        if t_end - t_event <= 4.0 * f64::EPSILON * t_end.abs() {
+            // The event is at the end: nothing is left to integrate.
+            stepper.t = t_end;
+            stepper.y = y;
+            emit_point(sys, t_out, &mut next_out, t_end, &y, out);
+            break;
+        }
+        stepper.restart(sys, t_event, y, t_end, opts, reset)?;
+        sys.events(t_event, &y, &mut scratch.g_prev);
+    }
+    Ok(Outcome {
+        t: stepper.t,
+        y: stepper.y,
+        stats: stepper.stats,
+        events: hits,
+        termination: Termination::Completed,
+    })
+}
+
+/// Emits the outputs at requested times up to and including `t_upto` from the last step's
+/// dense output.
+fn emit<const N: usize, S: System<N>>(
+    sys: &S,
+    stepper: &Dopri5<N>,
+    t_out: &[f64],
+    next: &mut usize,
+    t_upto: f64,
+    out: &mut dyn FnMut(&S, f64, &SVector<f64, N>),
+) {
+    while *next < t_out.len() && t_out[*next] <= t_upto {
+        let t = t_out[*next];
+        out(sys, t, &stepper.dense.eval(t));
+        *next += 1;
+    }
+}
+
+fn emit_point<const N: usize, S: System<N>>(
+    sys: &S,
+    t_out: &[f64],
+    next: &mut usize,
+    t: f64,
+    y: &SVector<f64, N>,
+    out: &mut dyn FnMut(&S, f64, &SVector<f64, N>),
+) {
+    while *next < t_out.len() && t_out[*next] <= t {
+        out(sys, t_out[*next], y);
+        *next += 1;
+    }
+}
+
+/// [`solve`] collecting the states at `t_out`.
+pub fn solve_dense<const N: usize, S: System<N>>(
+    sys: &mut S,
+    t0: f64,
+    y0: SVector<f64, N>,
+    t_end: f64,
+    t_out: &[f64],
+    opts: &Options<N>,
+) -> Result<Solution<N>, SolveError> {
+    let mut ts = Vec::with_capacity(t_out.len());
+    let mut ys = Vec::with_capacity(t_out.len());
+    let outcome = solve(sys, t0, y0, t_end, t_out, opts, &mut |_, t, y| {
+        ts.push(t);
+        ys.push(*y);
+    })?;
+    Ok(Solution {
+        t: ts,
+        y: ys,
+        outcome,
+    })
+}

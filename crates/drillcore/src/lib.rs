@@ -1,0 +1,13 @@
+//! # drillcore
+//!
+//! A pure-Rust core for simulating coupled drillstring vibrations:
+//!
+//! * [`integrate`] — a generic adaptive Dormand–Prince 5(4) integrator with dense output,
+//!   zero-crossing event location and state jumps. It knows nothing about drillstrings.
+//! * [`model`] — the fully coupled axial–lateral–torsional drillstring model of the paper
+//!   (Eqs. 1–21, Appendix A, Table 1) built on that integrator.
+//!
+//! All quantities are SI (m, kg, s, N, rad, V, A).
+
+pub mod integrate;
+pub mod model;
