@@ -282,15 +282,26 @@ class Params:
         if not self.dbar_i < self.dbar_o:
             raise _range_error("dbar_i", self.dbar_i, f"< dbar_o = {self.dbar_o:g} m")
         rop = _rop(self)
-        if not rop > 0.0:
+        if not (rop > 0.0 and math.isfinite(rop)):
             raise ConfigError(
                 f"ROP = c_1 F_0 sqrt(omega_d) + c_2 = {rop:.4g} m/s (Eq. 13) with"
                 f" c_1 = {self.c_1:g}, f_0 = {self.f_0:g} N, omega_d = {self.omega_d:g} rad/s,"
-                f" c_2 = {self.c_2:g}: allowed ROP > 0 m/s",
+                f" c_2 = {self.c_2:g}: allowed 0 < ROP < inf m/s",
                 field="c_2",
                 value=rop,
                 allowed="ROP > 0 m/s",
             )
+        derived = Derived.from_params(self)
+        for f in dataclasses.fields(derived):
+            value = getattr(derived, f.name)
+            if not math.isfinite(value):
+                raise ConfigError(
+                    f"the derived quantity {f.name} = {value!r} (Appendix A) is not finite:"
+                    " some parameters are far outside any real drillstring",
+                    field=f.name,
+                    value=value,
+                    allowed="finite derived quantities",
+                )
 
     @classmethod
     def table1(cls) -> Params:
@@ -314,25 +325,45 @@ def _range_error(name: str, value: object, allowed: str, hint: str | None = None
 
 
 def _check_field(f: dataclasses.Field, value: object) -> float:
-    """Check type, finiteness, range and plausible magnitude of one field; return it as float."""
+    """Check one Params field against its metadata; return it as float."""
     meta = f.metadata
+    return check_real(f.name, value, meta["allowed"], meta["unit"], meta["hint"])
+
+
+def check_real(
+    name: str,
+    value: object,
+    allowed: _Range,
+    unit: str = "",
+    hint: Callable[[float], str | None] | None = None,
+) -> float:
+    """Check type, finiteness and range of a real-valued setting; return it as float.
+
+    Raises :class:`ConfigTypeError` for a non-number (booleans included) and
+    :class:`ConfigError` naming ``name``, the value and the allowed range otherwise, with the
+    unit-slip ``hint`` appended where it has one.
+    """
     # numpy integer and floating scalars are numbers.Real; booleans are not accepted as numbers.
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         raise ConfigTypeError(
-            f"{f.name} must be a real number in {meta['unit'] or 'dimensionless units'},"
+            f"{name} must be a real number in {unit or 'dimensionless units'},"
             f" got {type(value).__name__} {value!r}",
-            field=f.name,
+            field=name,
             value=value,
             allowed="a real number",
         )
     v = float(value)
-    allowed: _Range = meta["allowed"]
-    text = allowed.text(meta["unit"])
+    text = allowed.text(unit)
     if not math.isfinite(v):
-        raise _range_error(f.name, v, f"a finite number, {text}")
+        raise _range_error(name, v, f"a finite number, {text}")
     if not allowed.contains(v):
-        raise _range_error(f.name, v, text, meta["hint"](v) if meta["hint"] else None)
+        raise _range_error(name, v, text, hint(v) if hint else None)
     return v
+
+
+def _pow4(x: float) -> float:
+    x2 = x * x
+    return x2 * x2
 
 
 def _rop(p: Params) -> float:
@@ -396,21 +427,24 @@ class Derived:
 
     @classmethod
     def from_params(cls, p: Params) -> Derived:
+        # Products, not **: float ** raises OverflowError where * gives inf, and Params rejects
+        # non-finite derived values with a ConfigError.
         pi = math.pi
-        i_a = pi * (p.d_o**4 - p.d_i**4) / 64.0
-        i_p = pi * (p.dbar_o**4 - p.dbar_i**4) / 32.0
+        i_a = pi * (_pow4(p.d_o) - _pow4(p.d_i)) / 64.0
+        i_p = pi * (_pow4(p.dbar_o) - _pow4(p.dbar_i)) / 32.0
         g = p.young_modulus / (2.0 * (1.0 + p.poisson_ratio))
         j = 2.0 * p.rho * i_a * p.l_2 + p.rho * i_p * p.l_3 / 3.0
-        m = p.rho * pi * (p.d_o**2 - p.d_i**2) * p.l_1 / 8.0
-        m_f = pi * p.rho_f * (p.d_i**2 + p.added_mass_coefficient * p.d_o**2) * p.l_1 / 8.0
-        k_0 = p.young_modulus * i_a * pi**4 / (2.0 * p.l_1**3)
+        m = p.rho * pi * (p.d_o * p.d_o - p.d_i * p.d_i) * p.l_1 / 8.0
+        m_f = pi * p.rho_f * (p.d_i * p.d_i + p.added_mass_coefficient * p.d_o * p.d_o)
+        m_f *= p.l_1 / 8.0
+        k_0 = p.young_modulus * i_a * pi**4 / (2.0 * p.l_1 * p.l_1 * p.l_1)
         k_t = g * i_p / p.l_3
         c_h = 2.0 / (3.0 * pi) * p.rho_f * p.drag_coefficient * p.d_o * p.l_1
-        c_v = pi * p.mu_f * p.d_o**3 * p.l_2 / (2.0 * (p.d_h - p.d_o))
-        pipe_area = pi * (p.dbar_o**2 - p.dbar_i**2)
+        c_v = pi * p.mu_f * p.d_o * p.d_o * p.d_o * p.l_2 / (2.0 * (p.d_h - p.d_o))
+        pipe_area = pi * (p.dbar_o * p.dbar_o - p.dbar_i * p.dbar_i)
         m_a = 2.0 * (m + m_f) + p.rho * pipe_area * p.l_3 / 12.0
         k_a = p.young_modulus * pipe_area / (4.0 * p.l_3)
-        j_drive = p.j_rt + p.n**2 * p.j_m
+        j_drive = p.j_rt + p.n * p.n * p.j_m
         rop = _rop(p)
         return cls(
             i_a=i_a,
