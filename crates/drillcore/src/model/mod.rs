@@ -1,0 +1,334 @@
+//! The fully coupled axial–lateral–torsional drillstring model of the paper
+//! ("Fully coupled vibrations of actively controlled drillstrings"), Eqs. 1–21, Appendix A,
+//! Table 1, on the crate's integrator.
+//!
+//! One concept per module:
+//! * [`params`]: Table 1 ([`Params`]), validation, Appendix A ([`Derived`]), critical
+//!   frequencies;
+//! * [`state`]: the public (polar) and internal (Cartesian) state orders and conversions;
+//! * [`bit`]: formation surface, WOB and TOB (Eqs. 7–14);
+//! * [`drive`]: motor voltage laws ([`Controller`], Eq. 21);
+//! * [`rhs`]: the equations of motion (Eqs. 1–6) as a pure function [`accelerations`];
+//! * [`wall`]: the impact map (Eqs. 15–17) and sustained-contact mode selection;
+//! * [`simulate`]: the hybrid system (events, jumps), outputs, event log and summary.
+//!
+//! Every modelling decision and reading of the paper is recorded in `docs/model.md`.
+
+pub mod bit;
+pub mod drive;
+pub mod params;
+pub mod rhs;
+pub mod simulate;
+pub mod state;
+pub mod wall;
+
+use thiserror::Error;
+
+use crate::integrate::SolveError;
+
+pub use bit::TobModel;
+pub use drive::{Controller, TABLE1_GAINS};
+pub use params::{CriticalFrequencies, Derived, Params};
+pub use rhs::{accelerations, collar_kinetic_energy, total_energy, Rates, WallContact};
+pub use simulate::{derivative, simulate, ContactMode, ModelEvent, Signals, Simulation, Summary};
+pub use state::{to_internal, to_public, State, PUBLIC_NAMES};
+
+/// Errors of the drillstring model.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum ModelError {
+    /// A [`Params`] field is outside its allowed range.
+    #[error("invalid parameter `{field}` = {value}: must be {allowed}")]
+    InvalidParameter {
+        /// Field name, as spelled in [`Params`].
+        field: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The allowed range, in words.
+        allowed: &'static str,
+    },
+    /// A [`ModelOptions`] field is outside its allowed range.
+    #[error("invalid option `{field}` = {value}: must be {allowed}")]
+    InvalidOption {
+        /// Field name, as spelled in [`ModelOptions`].
+        field: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The allowed range, in words.
+        allowed: &'static str,
+    },
+    /// The integration failed; [`SolveError::time`] gives the time of the failure.
+    #[error("integration failed: {0}")]
+    Solve(#[from] SolveError),
+}
+
+impl ModelError {
+    /// Time of an integration failure, if this is one.
+    pub fn time(&self) -> Option<f64> {
+        match self {
+            ModelError::Solve(e) => e.time(),
+            _ => None,
+        }
+    }
+}
+
+/// How collar/borehole-wall contact is modelled.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum WallModel {
+    /// Rigid wall: instantaneous impacts (Eqs. 15–17) and, when impacts chatter or arrive
+    /// slower than [`ContactOptions::sticking_velocity`], sustained rolling/sliding contact with
+    /// constraint forces. The default.
+    #[default]
+    Impact,
+    /// Compliant wall: spring–dashpot normal force k_w (r − c) + c_w ṙ (never tensile) for
+    /// r > c and regularised Coulomb friction −μ_w F_r tanh(v_s / v_eps).
+    Compliant {
+        /// Wall stiffness, N/m (> 0).
+        k_w: f64,
+        /// Wall damping, N s/m (≥ 0).
+        c_w: f64,
+        /// Friction regularisation velocity, m/s (> 0).
+        v_eps: f64,
+    },
+    /// No borehole wall (verification only: lets the collar pass r = clearance).
+    None,
+}
+
+/// Settings of the rigid-wall contact logic.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactOptions {
+    /// Impacts approaching slower than this (m/s) end in sustained contact. Default 1e-3.
+    pub sticking_velocity: f64,
+    /// This many impacts within [`ContactOptions::chatter_window`] count as chatter and the
+    /// next impact ends in sustained contact. Default 8.
+    pub chatter_impacts: usize,
+    /// Chatter window, s. Default 0.05.
+    pub chatter_window: f64,
+    /// Baumgarte rate β (1/s) holding r = c (r̈ = −2βṙ − β²(r − c)) and, in rolling,
+    /// v̇_s = −β v_s. Default 20.
+    pub baumgarte: f64,
+    /// Slip speed (m/s) at which sliding is taken to have stopped (then rolling is tried).
+    /// Default 1e-6.
+    pub stick_velocity: f64,
+}
+
+impl Default for ContactOptions {
+    fn default() -> Self {
+        Self {
+            sticking_velocity: 1e-3,
+            chatter_impacts: 8,
+            chatter_window: 0.05,
+            baumgarte: 20.0,
+            stick_velocity: 1e-6,
+        }
+    }
+}
+
+/// Initial state (MODEL-NOTES): rotating at ω_d in steady state off bottom, bit placed on
+/// bottom with WOB = F_0 at t = 0, a small lateral offset at rest.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InitialConditions {
+    /// Initial lateral displacement r(0), m (≥ 0, < clearance). Default 1e-3.
+    pub r: f64,
+    /// Initial whirl angle θ(0), rad. Default 0.
+    pub theta: f64,
+    /// Initial bit angle φ(0), rad. Default 0.
+    pub phi: f64,
+}
+
+impl Default for InitialConditions {
+    fn default() -> Self {
+        Self {
+            r: 1e-3,
+            theta: 0.0,
+            phi: 0.0,
+        }
+    }
+}
+
+/// Everything about a run that is not a physical parameter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModelOptions {
+    /// Motor voltage law. Default [`Controller::OpenLoop`].
+    pub controller: Controller,
+    /// Reading of Eq. 11. Default [`TobModel::RadiusScaled`].
+    pub tob_model: TobModel,
+    /// Wall model. Default [`WallModel::Impact`].
+    pub wall_model: WallModel,
+    /// Include the moment of the elastic bending force about the mass centre,
+    /// k e_0 (X sin φ − Y cos φ), on the left of Eq. 3 (default true; false = the paper as
+    /// printed, which is not energy-conserving).
+    pub elastic_moment: bool,
+    /// Bit/formation contact (Eq. 9). Default true; false keeps the bit off bottom (WOB = TOB
+    /// = 0), for verification.
+    pub bit_contact: bool,
+    /// Rigid-wall contact settings.
+    pub contact: ContactOptions,
+    /// Initial state settings.
+    pub initial: InitialConditions,
+    /// End time, s (> 0). Default 30.
+    pub t_end: f64,
+    /// Output grid spacing, s (> 0). Default 1e-2.
+    pub output_dt: f64,
+    /// Relative tolerance. Default 1e-6.
+    pub rtol: f64,
+    /// Absolute tolerance. Default 1e-9.
+    pub atol: f64,
+    /// Largest step, s. Default 0.05.
+    pub max_step: f64,
+    /// Interior event-sampling points per step. Default 4.
+    pub event_samples: usize,
+    /// Step budget. Default 10 000 000.
+    pub max_steps: usize,
+}
+
+impl Default for ModelOptions {
+    fn default() -> Self {
+        Self {
+            controller: Controller::OpenLoop,
+            tob_model: TobModel::RadiusScaled,
+            wall_model: WallModel::Impact,
+            elastic_moment: true,
+            bit_contact: true,
+            contact: ContactOptions::default(),
+            initial: InitialConditions::default(),
+            t_end: 30.0,
+            output_dt: 1e-2,
+            rtol: 1e-6,
+            atol: 1e-9,
+            max_step: 0.05,
+            event_samples: 4,
+            max_steps: 10_000_000,
+        }
+    }
+}
+
+impl ModelOptions {
+    /// Checks the options (the controller gains, tolerances, times and contact settings).
+    pub fn validate(&self, p: &Params) -> Result<(), ModelError> {
+        fn bad(field: &'static str, value: f64, allowed: &'static str) -> ModelError {
+            ModelError::InvalidOption {
+                field,
+                value,
+                allowed,
+            }
+        }
+        self.controller.validate()?;
+        let d = Derived::new(p);
+        let checks: [(&'static str, f64, bool, &'static str); 9] = [
+            ("t_end", self.t_end, self.t_end > 0.0, "> 0"),
+            ("output_dt", self.output_dt, self.output_dt > 0.0, "> 0"),
+            ("rtol", self.rtol, self.rtol > 0.0, "> 0"),
+            ("atol", self.atol, self.atol > 0.0, "> 0"),
+            ("max_step", self.max_step, self.max_step > 0.0, "> 0"),
+            (
+                "initial.r",
+                self.initial.r,
+                self.initial.r >= 0.0 && self.initial.r < d.clearance,
+                "in [0, clearance)",
+            ),
+            ("initial.theta", self.initial.theta, true, "finite"),
+            ("initial.phi", self.initial.phi, true, "finite"),
+            (
+                "contact.baumgarte",
+                self.contact.baumgarte,
+                self.contact.baumgarte > 0.0,
+                "> 0",
+            ),
+        ];
+        for (field, value, ok, allowed) in checks {
+            if !value.is_finite() || !ok {
+                return Err(bad(field, value, allowed));
+            }
+        }
+        let c = &self.contact;
+        if !(c.sticking_velocity >= 0.0 && c.sticking_velocity.is_finite()) {
+            return Err(bad(
+                "contact.sticking_velocity",
+                c.sticking_velocity,
+                ">= 0",
+            ));
+        }
+        if !(c.stick_velocity > 0.0 && c.stick_velocity.is_finite()) {
+            return Err(bad("contact.stick_velocity", c.stick_velocity, "> 0"));
+        }
+        if !(c.chatter_window >= 0.0 && c.chatter_window.is_finite()) {
+            return Err(bad("contact.chatter_window", c.chatter_window, ">= 0"));
+        }
+        if c.chatter_impacts < 2 {
+            return Err(bad(
+                "contact.chatter_impacts",
+                c.chatter_impacts as f64,
+                ">= 2",
+            ));
+        }
+        if let WallModel::Compliant { k_w, c_w, v_eps } = self.wall_model {
+            if !(k_w > 0.0 && k_w.is_finite()) {
+                return Err(bad("wall_model.k_w", k_w, "> 0"));
+            }
+            if !(c_w >= 0.0 && c_w.is_finite()) {
+                return Err(bad("wall_model.c_w", c_w, ">= 0"));
+            }
+            if !(v_eps > 0.0 && v_eps.is_finite()) {
+                return Err(bad("wall_model.v_eps", v_eps, "> 0"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A validated model: parameters, options and the constants precomputed from them once.
+/// [`accelerations`] takes this, so a wrapper with more states (e.g. an observer) can reuse the
+/// equations of motion unchanged.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Model {
+    /// Physical parameters (Table 1).
+    pub params: Params,
+    /// Appendix A quantities.
+    pub derived: Derived,
+    /// Run options.
+    pub options: ModelOptions,
+    /// F̄ = k_a x(0) + F_0 (Eq. 8), N.
+    pub f_bar: f64,
+    /// Friction lever of Eq. 11 under the chosen [`TobModel`] (μ r_h or μ).
+    pub friction_lever: f64,
+    /// Whether n_b = 1 (sin(n_b φ) = sin φ is shared).
+    pub n_b_is_one: bool,
+}
+
+impl Model {
+    /// Validates `params` and `options` and precomputes the constants.
+    pub fn new(params: Params, options: ModelOptions) -> Result<Self, ModelError> {
+        params.validate()?;
+        options.validate(&params)?;
+        let derived = Derived::new(&params);
+        let x0 = bit::surface(&params, options.initial.phi) + params.f_0 / params.k_c;
+        Ok(Self {
+            params,
+            derived,
+            options,
+            f_bar: derived.k_a * x0 + params.f_0,
+            friction_lever: bit::friction_lever(&params, &derived, options.tob_model),
+            n_b_is_one: params.n_b == 1.0,
+        })
+    }
+
+    /// The initial internal state (MODEL-NOTES): φ̇ = φ̇_rt = ω_d, φ − φ_rt = −c_v ω_d / k_T,
+    /// I = (c_v + c_rt) ω_d / (n K_m), the lateral offset at rest, x(0) = s(φ(0)) + F_0 / k_c,
+    /// ẋ(0) = 0.
+    pub fn initial_state(&self) -> State {
+        let p = &self.params;
+        let d = &self.derived;
+        let ic = &self.options.initial;
+        let mut y = State::zeros();
+        let (s, c) = ic.theta.sin_cos();
+        y[state::idx::X] = ic.r * c;
+        y[state::idx::Y] = ic.r * s;
+        y[state::idx::PHI] = ic.phi;
+        y[state::idx::PHI_DOT] = p.omega_d;
+        y[state::idx::PHI_RT] = ic.phi + d.c_v * p.omega_d / d.k_t;
+        y[state::idx::PHI_RT_DOT] = p.omega_d;
+        y[state::idx::CURRENT] = (d.c_v + p.c_rt) * p.omega_d / d.n_k_m;
+        y[state::idx::AX] = bit::surface(p, ic.phi) + p.f_0 / p.k_c;
+        y
+    }
+}

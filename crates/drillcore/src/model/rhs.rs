@@ -1,0 +1,274 @@
+//! The equations of motion, Eqs. 1–6, as a pure function of (t, state, V_c, wall contact).
+//!
+//! Lateral motion is integrated in Cartesian coordinates (X, Y) of the collar geometric centre
+//! O. Eqs. 1–2 are Newton's law for the mass centre G = O + e_0 (cos φ, sin φ) with mass
+//! M = m + m_f:
+//!
+//! ```text
+//! M Ẍ + k X + c_h|v| Ẋ = M e_0 (φ̇² cos φ + φ̈ sin φ) + F_X
+//! M Ÿ + k Y + c_h|v| Ẏ = M e_0 (φ̇² sin φ − φ̈ cos φ) + F_Y
+//! ```
+//!
+//! and Eq. 3 is the moment balance about G,
+//!
+//! ```text
+//! J φ̈ + k_T(φ − φ_rt) + c_v φ̇ + c_h|v| e_0 (Ẋ sin φ − Ẏ cos φ) [+ k e_0 (X sin φ − Y cos φ)]
+//!     = −T + F_θ [R − e_0 cos(φ − θ)] − F_r e_0 sin(φ − θ)
+//! ```
+//!
+//! where the bracketed elastic moment is on by default (`ModelOptions::elastic_moment`). With
+//! known contact forces the system is triangular: φ̈ from Eq. 3, then Ẍ, Ÿ. In sustained wall
+//! contact the constraint forces are unknowns and a 3×3 linear system is solved.
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::bit;
+use super::state::{idx, State};
+use super::Model;
+
+/// Contact between collar and borehole wall, as seen by the right-hand side.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum WallContact {
+    /// No wall force (free flight between impacts, or no wall at all).
+    Free,
+    /// Sustained contact, rolling without slip: r = clearance and r θ̇ + R φ̇ = 0 are held by the
+    /// constraint forces F_r, F_θ (with Baumgarte stabilisation of the drift).
+    Rolling,
+    /// Sustained contact, sliding: r = clearance held by F_r, F_θ = −μ_w F_r `direction`, where
+    /// `direction` (±1) is the sign of the slip velocity r θ̇ + R φ̇.
+    Sliding {
+        /// Sign of the slip velocity, ±1.
+        direction: f64,
+    },
+    /// Compliant wall: F_r = max(k_w (r − c) + c_w ṙ, 0) when r > c, regularised Coulomb
+    /// friction F_θ = −μ_w F_r tanh(v_s / v_eps).
+    Compliant {
+        /// Wall stiffness, N/m.
+        k_w: f64,
+        /// Wall damping, N s/m.
+        c_w: f64,
+        /// Slip-velocity scale of the friction regularisation, m/s.
+        v_eps: f64,
+    },
+}
+
+/// The time derivative of the internal state and the forces computed on the way.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rates {
+    /// d/dt of the internal state.
+    pub dy: State,
+    /// WOB F (Eq. 9), N.
+    pub wob: f64,
+    /// TOB T (Eq. 11), N m.
+    pub tob: f64,
+    /// Radial wall force F_r (positive pushing the collar towards the axis), N.
+    pub f_r: f64,
+    /// Tangential wall force F_θ (along e_θ on the collar), N.
+    pub f_theta: f64,
+    /// Bending stiffness k(F, T) (A.4) in force, N/m.
+    pub k: f64,
+}
+
+/// The right-hand side of Eqs. 1–6 at time `t`, internal state `y`, motor voltage `v_c` and
+/// wall contact `wall`. Pure, allocation-free; transcendentals: sin/cos φ (sin(n_b φ) shared
+/// when n_b = 1), tanh φ̇ (only on bottom), and square roots.
+#[inline]
+pub fn accelerations(model: &Model, _t: f64, y: &State, v_c: f64, wall: WallContact) -> Rates {
+    let p = &model.params;
+    let d = &model.derived;
+    let o = &model.options;
+
+    let (x, xd, yy, yd) = (y[idx::X], y[idx::X_DOT], y[idx::Y], y[idx::Y_DOT]);
+    let phi = y[idx::PHI];
+    let phid = y[idx::PHI_DOT];
+    let phirt = y[idx::PHI_RT];
+    let phirtd = y[idx::PHI_RT_DOT];
+    let cur = y[idx::CURRENT];
+    let ax = y[idx::AX];
+    let axd = y[idx::AX_DOT];
+
+    let (sphi, cphi) = phi.sin_cos();
+
+    // Bit (Eqs. 9–11).
+    let (wob, tob) = if o.bit_contact {
+        let s = if model.n_b_is_one {
+            p.s_0 * sphi
+        } else {
+            bit::surface(p, phi)
+        };
+        let f = bit::wob(p, ax, s);
+        if f > 0.0 {
+            (
+                f,
+                f * (model.friction_lever * bit::speed_factor(p, phid) + d.tob_cutting),
+            )
+        } else {
+            (0.0, 0.0)
+        }
+    } else {
+        (0.0, 0.0)
+    };
+    let k = d.bending_stiffness(wob, tob);
+
+    // Known (non-constraint) generalised forces of Eqs. 1–3.
+    let vabs = (xd * xd + yd * yd).sqrt();
+    let chv = d.c_h * vabs;
+    let m = d.m_lat;
+    let me0 = m * p.e_0;
+    let w2 = phid * phid;
+    let mut a_x = -k * x - chv * xd + me0 * w2 * cphi;
+    let mut a_y = -k * yy - chv * yd + me0 * w2 * sphi;
+    let mut a_phi =
+        -d.k_t * (phi - phirt) - d.c_v * phid - chv * p.e_0 * (xd * sphi - yd * cphi) - tob;
+    if o.elastic_moment {
+        a_phi -= k * p.e_0 * (x * sphi - yy * cphi);
+    }
+
+    let mut dy = State::zeros();
+    let (mut f_r, mut f_theta) = (0.0, 0.0);
+    let (xdd, ydd, phidd);
+    match wall {
+        WallContact::Free | WallContact::Compliant { .. } => {
+            if let WallContact::Compliant { k_w, c_w, v_eps } = wall {
+                let r = x.hypot(yy);
+                let pen = r - d.clearance;
+                if pen > 0.0 {
+                    let (ct, st) = (x / r, yy / r);
+                    let rd = xd * ct + yd * st;
+                    let vt = -xd * st + yd * ct;
+                    let vs = vt + d.r_collar * phid;
+                    f_r = (k_w * pen + c_w * rd).max(0.0);
+                    f_theta = -p.mu_w * f_r * (vs / v_eps).tanh();
+                    let sn = sphi * ct - cphi * st;
+                    let co = cphi * ct + sphi * st;
+                    a_x += -f_r * ct - f_theta * st;
+                    a_y += -f_r * st + f_theta * ct;
+                    a_phi += f_theta * (d.r_collar - p.e_0 * co) - f_r * p.e_0 * sn;
+                }
+            }
+            // Triangular: φ̈ first, then Ẍ, Ÿ.
+            phidd = a_phi / d.j;
+            xdd = (a_x + me0 * sphi * phidd) / m;
+            ydd = (a_y - me0 * cphi * phidd) / m;
+        }
+        WallContact::Rolling | WallContact::Sliding { .. } => {
+            let r = x.hypot(yy);
+            let (ct, st) = (x / r, yy / r);
+            let rd = xd * ct + yd * st;
+            let vt = -xd * st + yd * ct; // r θ̇
+            let vs = vt + d.r_collar * phid;
+            let sn = sphi * ct - cphi * st; // sin(φ − θ)
+            let co = cphi * ct + sphi * st; // cos(φ − θ)
+            let a_r_known = a_x * ct + a_y * st;
+            let a_t_known = -a_x * st + a_y * ct;
+            let beta = o.contact.baumgarte;
+            // Radial acceleration of O held so that r → c, ṙ → 0 (Baumgarte).
+            let rdd = -2.0 * beta * rd - beta * beta * (r - d.clearance);
+            let acc_r = rdd - vt * vt / r; // r̈ − r θ̇²
+            let rd_thd = rd * vt / r; // ṙ θ̇
+            let lever = d.r_collar - p.e_0 * co;
+            let acc_t;
+            if let WallContact::Sliding { direction } = wall {
+                let mus = p.mu_w * direction;
+                // Unknowns (φ̈, a_θ, F_r); F_θ = −μ_w σ F_r.
+                let a = Matrix3::new(
+                    -me0 * sn,
+                    0.0,
+                    1.0,
+                    me0 * co,
+                    m,
+                    mus,
+                    d.j,
+                    0.0,
+                    p.e_0 * sn + mus * lever,
+                );
+                let b = Vector3::new(a_r_known - m * acc_r, a_t_known, a_phi);
+                let z = a.lu().solve(&b).unwrap_or(Vector3::repeat(f64::NAN));
+                phidd = z[0];
+                acc_t = z[1];
+                f_r = z[2];
+                f_theta = -mus * f_r;
+            } else {
+                let gamma = beta;
+                // Unknowns (φ̈, F_r, F_θ); a_θ = ṙθ̇ − R φ̈ − γ v_s keeps v_s → 0.
+                let a = Matrix3::new(
+                    -me0 * sn,
+                    1.0,
+                    0.0,
+                    -m * lever,
+                    0.0,
+                    -1.0,
+                    d.j,
+                    p.e_0 * sn,
+                    -lever,
+                );
+                let b = Vector3::new(
+                    a_r_known - m * acc_r,
+                    a_t_known - m * (rd_thd - gamma * vs),
+                    a_phi,
+                );
+                let z = a.lu().solve(&b).unwrap_or(Vector3::repeat(f64::NAN));
+                phidd = z[0];
+                f_r = z[1];
+                f_theta = z[2];
+                acc_t = rd_thd - d.r_collar * phidd - gamma * vs;
+            }
+            xdd = acc_r * ct - acc_t * st;
+            ydd = acc_r * st + acc_t * ct;
+        }
+    }
+
+    dy[idx::X] = xd;
+    dy[idx::X_DOT] = xdd;
+    dy[idx::Y] = yd;
+    dy[idx::Y_DOT] = ydd;
+    dy[idx::PHI] = phid;
+    dy[idx::PHI_DOT] = phidd;
+    // Eq. 4.
+    dy[idx::PHI_RT] = phirtd;
+    dy[idx::PHI_RT_DOT] = (-d.k_t * (phirt - phi) - p.c_rt * phirtd + d.n_k_m * cur) / d.j_drive;
+    // Eq. 5.
+    dy[idx::CURRENT] = (v_c - p.r_m * cur - d.n_k_m * phirtd) / p.l_m;
+    // Eq. 6 with F̄ of Eq. 8.
+    dy[idx::AX] = axd;
+    dy[idx::AX_DOT] = (-p.c_a * axd - d.k_a * ax - wob + model.f_bar) / d.m_a;
+
+    Rates {
+        dy,
+        wob,
+        tob,
+        f_r,
+        f_theta,
+        k,
+    }
+}
+
+/// Kinetic energy of the collar (translation of the mass centre and rotation about it), J.
+/// This is the energy the wall impact map must not increase.
+pub fn collar_kinetic_energy(model: &Model, y: &State) -> f64 {
+    let e0 = model.params.e_0;
+    let (s, c) = y[idx::PHI].sin_cos();
+    let w = y[idx::PHI_DOT];
+    let gx = y[idx::X_DOT] - e0 * w * s;
+    let gy = y[idx::Y_DOT] + e0 * w * c;
+    0.5 * model.derived.m_lat * (gx * gx + gy * gy) + 0.5 * model.derived.j * w * w
+}
+
+/// Total energy of the system with the bit off bottom, J: collar kinetic energy, bending
+/// k(0,0) r²/2, torsion, table and motor kinetic energy, magnetic L I²/2, axial kinetic and
+/// elastic energy and the potential −F̄ x of the constant F̄. Conserved when damping (c_h, c_v,
+/// c_a, c_rt, R_m), drive voltage and bit contact are off and `elastic_moment` is on.
+pub fn total_energy(model: &Model, y: &State) -> f64 {
+    let d = &model.derived;
+    let p = &model.params;
+    let r2 = y[idx::X] * y[idx::X] + y[idx::Y] * y[idx::Y];
+    let tw = y[idx::PHI] - y[idx::PHI_RT];
+    collar_kinetic_energy(model, y)
+        + 0.5 * d.k_0 * r2
+        + 0.5 * d.k_t * tw * tw
+        + 0.5 * d.j_drive * y[idx::PHI_RT_DOT] * y[idx::PHI_RT_DOT]
+        + 0.5 * p.l_m * y[idx::CURRENT] * y[idx::CURRENT]
+        + 0.5 * d.m_a * y[idx::AX_DOT] * y[idx::AX_DOT]
+        + 0.5 * d.k_a * y[idx::AX] * y[idx::AX]
+        - model.f_bar * y[idx::AX]
+}

@@ -1,0 +1,607 @@
+//! The hybrid system (modes, event functions, jump maps) on top of the equations of motion,
+//! and a run: outputs on a time grid, derived signals, event log and summary.
+
+use nalgebra::SVector;
+
+use crate::integrate::{self, Direction, Jump, Options, Stats, System};
+
+use super::bit;
+use super::rhs::{accelerations, WallContact};
+use super::state::{idx, to_internal, to_public, State};
+use super::wall;
+use super::{Model, ModelError, ModelOptions, Params, WallModel};
+
+/// Bit speed below which the bit counts as stuck in [`Summary::stick_fraction`], rad/s.
+pub const STICK_SPEED: f64 = 0.1;
+
+/// Event index: bit/formation contact g = x − s(φ) (lift-off and touchdown).
+pub const EV_BIT: usize = 0;
+/// Event index: collar reaches the wall, g = (r² − c²)/(2c) (free flight).
+pub const EV_WALL: usize = 1;
+/// Event index: normal contact force vanishes, g = F_r (sustained contact).
+pub const EV_LEAVE: usize = 2;
+/// Event index: rolling friction leaves the cone, g = |F_θ| − μ_w F_r (rolling).
+pub const EV_SLIP: usize = 3;
+/// Event index: sliding stops, g = σ v_s − v_stick (sliding).
+pub const EV_STICK: usize = 4;
+const N_EVENTS: usize = 5;
+
+/// Collar/wall contact mode, as reported in outputs and the event log.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ContactMode {
+    /// No wall force (code 0).
+    Free,
+    /// Sustained contact, rolling without slip (code 1).
+    Rolling,
+    /// Sustained contact, sliding (code 2).
+    Sliding,
+    /// Compliant wall, collar pressing into it (code 3).
+    Compliant,
+}
+
+impl ContactMode {
+    /// Numeric code used in outputs: 0 free, 1 rolling, 2 sliding, 3 compliant contact.
+    pub fn code(self) -> u8 {
+        match self {
+            ContactMode::Free => 0,
+            ContactMode::Rolling => 1,
+            ContactMode::Sliding => 2,
+            ContactMode::Compliant => 3,
+        }
+    }
+}
+
+/// One entry of the event log.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ModelEvent {
+    /// A collar/wall impact (Eqs. 15–17).
+    Impact {
+        /// Time, s.
+        t: f64,
+        /// Approach velocity ṙ⁻ > 0, m/s.
+        approach_velocity: f64,
+        /// Normal impulse, N s.
+        p_r: f64,
+        /// Tangential impulse, N s.
+        p_theta: f64,
+        /// Rolling (true) or sliding (false) after the impact.
+        rolling: bool,
+    },
+    /// The bit leaves the formation (WOB becomes 0).
+    LiftOff {
+        /// Time, s.
+        t: f64,
+    },
+    /// The bit touches the formation again.
+    TouchDown {
+        /// Time, s.
+        t: f64,
+    },
+    /// A change of collar/wall contact mode.
+    ContactMode {
+        /// Time, s.
+        t: f64,
+        /// Mode before.
+        from: ContactMode,
+        /// Mode after.
+        to: ContactMode,
+    },
+}
+
+impl ModelEvent {
+    /// Time of the event.
+    pub fn t(&self) -> f64 {
+        match *self {
+            ModelEvent::Impact { t, .. }
+            | ModelEvent::LiftOff { t }
+            | ModelEvent::TouchDown { t }
+            | ModelEvent::ContactMode { t, .. } => t,
+        }
+    }
+}
+
+/// The hybrid drillstring system driven by the integrator.
+#[derive(Clone, Debug)]
+pub struct Drillstring {
+    /// The validated model.
+    pub model: Model,
+    /// Current wall contact (mode of the hybrid system).
+    pub wall: WallContact,
+    /// Event log.
+    pub log: Vec<ModelEvent>,
+    /// Impact times for chatter detection (ring buffer).
+    recent_impacts: Vec<f64>,
+    /// Number of impact-map fallbacks to the frictionless impact.
+    pub frictionless_fallbacks: usize,
+    /// Largest r − c seen at impacts and mode switches (tunnelling diagnostic), m.
+    pub max_overshoot: f64,
+}
+
+impl Drillstring {
+    /// A system in free flight.
+    pub fn new(model: Model) -> Self {
+        Self {
+            model,
+            wall: WallContact::Free,
+            log: Vec::new(),
+            recent_impacts: Vec::with_capacity(model.options.contact.chatter_impacts),
+            frictionless_fallbacks: 0,
+            max_overshoot: 0.0,
+        }
+    }
+
+    /// The contact the right-hand side uses in the current mode.
+    #[inline]
+    fn contact(&self) -> WallContact {
+        match self.model.options.wall_model {
+            WallModel::Compliant { k_w, c_w, v_eps } => WallContact::Compliant { k_w, c_w, v_eps },
+            _ => self.wall,
+        }
+    }
+
+    /// Motor voltage at (t, y).
+    #[inline]
+    pub fn voltage(&self, t: f64, y: &State) -> f64 {
+        let m = &self.model;
+        m.options.controller.voltage(&m.params, &m.derived, t, y)
+    }
+
+    /// Reported contact mode at state `y`.
+    pub fn mode(&self, y: &State) -> ContactMode {
+        match self.contact() {
+            WallContact::Free => ContactMode::Free,
+            WallContact::Rolling => ContactMode::Rolling,
+            WallContact::Sliding { .. } => ContactMode::Sliding,
+            WallContact::Compliant { .. } => {
+                if y[idx::X].hypot(y[idx::Y]) > self.model.derived.clearance {
+                    ContactMode::Compliant
+                } else {
+                    ContactMode::Free
+                }
+            }
+        }
+    }
+
+    fn set_mode(&mut self, t: f64, to: WallContact) {
+        let from = mode_of(self.wall);
+        self.wall = to;
+        let to = mode_of(to);
+        if from != to {
+            self.log.push(ModelEvent::ContactMode { t, from, to });
+        }
+    }
+
+    fn record_impact(&mut self, t: f64) -> bool {
+        let c = &self.model.options.contact;
+        if self.recent_impacts.len() == c.chatter_impacts {
+            self.recent_impacts.remove(0);
+        }
+        self.recent_impacts.push(t);
+        self.recent_impacts.len() == c.chatter_impacts
+            && t - self.recent_impacts[0] <= c.chatter_window
+    }
+
+    fn wall_hit(&mut self, t: f64, y: &mut State) -> Jump {
+        let c = self.model.derived.clearance;
+        let r = y[idx::X].hypot(y[idx::Y]);
+        self.max_overshoot = self.max_overshoot.max(r - c);
+        wall::project_to_radius(y, c);
+        let approach = wall::radial_velocity(y);
+        let chatter = self.record_impact(t);
+        let opts = self.model.options.contact;
+        let e = self.model.params.restitution;
+        if approach < opts.sticking_velocity || chatter {
+            // Plastic impact with friction, then sustained contact if the wall has to push.
+            let mut z = *y;
+            let imp = wall::impact(&self.model, &mut z, 0.0);
+            wall::remove_radial_velocity(&mut z);
+            let v_c = self.voltage(t, &z);
+            if let Some(mode) = wall::choose_contact(&self.model, t, &z, v_c, opts.stick_velocity) {
+                self.note_impact(t, &imp);
+                *y = z;
+                self.recent_impacts.clear();
+                self.set_mode(t, mode);
+                return Jump::Reset;
+            }
+        }
+        let imp = wall::impact(&self.model, y, e);
+        self.note_impact(t, &imp);
+        Jump::Reset
+    }
+
+    fn note_impact(&mut self, t: f64, imp: &wall::ImpactOutcome) {
+        if imp.frictionless_fallback {
+            self.frictionless_fallbacks += 1;
+        }
+        self.log.push(ModelEvent::Impact {
+            t,
+            approach_velocity: imp.approach_velocity,
+            p_r: imp.p_r,
+            p_theta: imp.p_theta,
+            rolling: imp.rolling,
+        });
+    }
+
+    fn leave_wall(&mut self, t: f64, y: &mut State) -> Jump {
+        let c = self.model.derived.clearance;
+        let r = y[idx::X].hypot(y[idx::Y]);
+        self.max_overshoot = self.max_overshoot.max(r - c);
+        // Just inside the wall, moving inwards or tangentially, so the wall event does not
+        // fire again at once.
+        wall::project_to_radius(y, c * (1.0 - 1e-9));
+        if wall::radial_velocity(y) > 0.0 {
+            wall::remove_radial_velocity(y);
+        }
+        self.set_mode(t, WallContact::Free);
+        Jump::Reset
+    }
+}
+
+fn mode_of(w: WallContact) -> ContactMode {
+    match w {
+        WallContact::Free => ContactMode::Free,
+        WallContact::Rolling => ContactMode::Rolling,
+        WallContact::Sliding { .. } => ContactMode::Sliding,
+        WallContact::Compliant { .. } => ContactMode::Compliant,
+    }
+}
+
+impl System<11> for Drillstring {
+    #[inline]
+    fn rhs(&self, t: f64, y: &SVector<f64, 11>, dy: &mut SVector<f64, 11>) {
+        let v_c = self.voltage(t, y);
+        *dy = accelerations(&self.model, t, y, v_c, self.contact()).dy;
+    }
+
+    fn n_events(&self) -> usize {
+        N_EVENTS
+    }
+
+    fn events(&self, t: f64, y: &SVector<f64, 11>, g: &mut [f64]) {
+        let m = &self.model;
+        let p = &m.params;
+        g[EV_BIT] = if m.options.bit_contact {
+            y[idx::AX] - bit::surface(p, y[idx::PHI])
+        } else {
+            1.0
+        };
+        let c = m.derived.clearance;
+        let (x, yy) = (y[idx::X], y[idx::Y]);
+        g[EV_WALL] = match (m.options.wall_model, self.wall) {
+            (WallModel::None, _) => -1.0,
+            (WallModel::Compliant { .. }, _) | (WallModel::Impact, WallContact::Free) => {
+                (x * x + yy * yy - c * c) / (2.0 * c)
+            }
+            _ => -1.0,
+        };
+        g[EV_LEAVE] = 1.0;
+        g[EV_SLIP] = -1.0;
+        g[EV_STICK] = 1.0;
+        match self.wall {
+            WallContact::Rolling => {
+                let f = accelerations(m, t, y, self.voltage(t, y), self.wall);
+                g[EV_LEAVE] = f.f_r;
+                g[EV_SLIP] = f.f_theta.abs() - p.mu_w * f.f_r;
+            }
+            WallContact::Sliding { direction } => {
+                let f = accelerations(m, t, y, self.voltage(t, y), self.wall);
+                g[EV_LEAVE] = f.f_r;
+                g[EV_STICK] =
+                    direction * wall::slip_velocity(m, y) - m.options.contact.stick_velocity;
+            }
+            _ => {}
+        }
+    }
+
+    fn direction(&self, i: usize) -> Direction {
+        match i {
+            EV_BIT => Direction::Either,
+            EV_WALL => match self.model.options.wall_model {
+                WallModel::Compliant { .. } => Direction::Either,
+                _ => Direction::Rising,
+            },
+            EV_LEAVE => Direction::Falling,
+            EV_SLIP => Direction::Rising,
+            _ => Direction::Falling,
+        }
+    }
+
+    fn jump(&mut self, i: usize, t: f64, y: &mut SVector<f64, 11>) -> Jump {
+        match i {
+            EV_BIT => {
+                let p = &self.model.params;
+                let phi = y[idx::PHI];
+                let gdot = y[idx::AX_DOT] - p.s_0 * p.n_b * (p.n_b * phi).cos() * y[idx::PHI_DOT];
+                let on = if gdot != 0.0 {
+                    gdot > 0.0
+                } else {
+                    y[idx::AX] >= bit::surface(p, phi)
+                };
+                self.log.push(if on {
+                    ModelEvent::TouchDown { t }
+                } else {
+                    ModelEvent::LiftOff { t }
+                });
+                Jump::Continue
+            }
+            EV_WALL => match self.model.options.wall_model {
+                WallModel::Compliant { .. } => {
+                    let outward = wall::radial_velocity(y) > 0.0;
+                    let (from, to) = if outward {
+                        (ContactMode::Free, ContactMode::Compliant)
+                    } else {
+                        (ContactMode::Compliant, ContactMode::Free)
+                    };
+                    self.log.push(ModelEvent::ContactMode { t, from, to });
+                    Jump::Continue
+                }
+                _ => self.wall_hit(t, y),
+            },
+            EV_LEAVE => self.leave_wall(t, y),
+            EV_SLIP => {
+                let v_c = self.voltage(t, y);
+                let f = accelerations(&self.model, t, y, v_c, WallContact::Rolling);
+                let direction = if f.f_theta != 0.0 {
+                    -f.f_theta.signum()
+                } else {
+                    1.0
+                };
+                self.set_mode(t, WallContact::Sliding { direction });
+                Jump::Continue
+            }
+            _ => {
+                let v_c = self.voltage(t, y);
+                let stick = self.model.options.contact.stick_velocity;
+                match wall::choose_contact(&self.model, t, y, v_c, 2.0 * stick) {
+                    Some(mode) => {
+                        self.set_mode(t, mode);
+                        Jump::Continue
+                    }
+                    None => self.leave_wall(t, y),
+                }
+            }
+        }
+    }
+}
+
+/// Derived signals at the output times.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Signals {
+    /// WOB F (Eq. 9), N.
+    pub wob: Vec<f64>,
+    /// TOB T (Eq. 11), N m.
+    pub tob: Vec<f64>,
+    /// Top torque k_T (φ_rt − φ), N m.
+    pub top_torque: Vec<f64>,
+    /// Motor voltage V_c, V.
+    pub v_c: Vec<f64>,
+    /// Motor current I, A.
+    pub current: Vec<f64>,
+    /// Bit speed φ̇, rad/s.
+    pub bit_speed: Vec<f64>,
+    /// Rotary table speed φ̇_rt, rad/s.
+    pub table_speed: Vec<f64>,
+    /// Lateral displacement r, m.
+    pub lateral_r: Vec<f64>,
+    /// Wall contact normal force F_r, N (0 in free flight).
+    pub wall_force: Vec<f64>,
+    /// Contact mode code ([`ContactMode::code`]).
+    pub contact_mode: Vec<u8>,
+}
+
+/// Run summary, computed from the output samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Summary {
+    /// Largest bit speed, rad/s.
+    pub peak_bit_speed: f64,
+    /// Smallest bit speed, rad/s.
+    pub min_bit_speed: f64,
+    /// Fraction of samples with |φ̇| < [`STICK_SPEED`] (0.1 rad/s).
+    pub stick_fraction: f64,
+    /// Fraction of samples with the bit off bottom (WOB = 0).
+    pub off_bottom_fraction: f64,
+    /// Number of collar/wall impacts.
+    pub n_impacts: usize,
+    /// Number of lift-offs (bit bounce).
+    pub n_lift_offs: usize,
+    /// Largest lateral displacement r, m.
+    pub peak_lateral: f64,
+    /// RMS of the top torque, N m.
+    pub rms_top_torque: f64,
+    /// Largest |top torque|, N m.
+    pub peak_top_torque: f64,
+    /// Mean WOB over the second half of the run, N.
+    pub mean_wob_last_half: f64,
+    /// Mean bit speed over the second half of the run, rad/s.
+    pub mean_bit_speed_last_half: f64,
+    /// Largest |φ̇_rt − ω_d| over the run, rad/s.
+    pub max_table_speed_deviation: f64,
+    /// Fraction of samples in sustained or compliant wall contact.
+    pub wall_contact_fraction: f64,
+}
+
+/// The result of [`simulate`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Simulation {
+    /// Output times reached, s.
+    pub t: Vec<f64>,
+    /// States in public order `[r, ṙ, θ, θ̇, φ, φ̇, φ_rt, φ̇_rt, I, x, ẋ]` at `t`.
+    pub states: Vec<[f64; 11]>,
+    /// Derived signals at `t`.
+    pub signals: Signals,
+    /// Event log in time order.
+    pub events: Vec<ModelEvent>,
+    /// Integrator statistics (zero if the integration failed).
+    pub stats: Stats,
+    /// Summary over the outputs computed.
+    pub summary: Summary,
+    /// F̄ of Eq. 8, N.
+    pub f_bar: f64,
+    /// Impacts that fell back to the frictionless map (see `wall::impact`).
+    pub frictionless_fallbacks: usize,
+    /// `None` if the run reached `t_end`; otherwise why and when it stopped
+    /// ([`ModelError::time`]). The outputs and events up to the failure are kept.
+    pub failure: Option<ModelError>,
+}
+
+/// Output grid 0, dt, 2dt, … ≤ t_end, with t_end appended when it is not on the grid.
+pub fn output_times(t_end: f64, dt: f64) -> Vec<f64> {
+    let n = (t_end / dt + 1e-9).floor() as usize;
+    let mut t: Vec<f64> = (0..=n).map(|k| (k as f64 * dt).min(t_end)).collect();
+    if t_end - t[n] > 1e-9 * dt {
+        t.push(t_end);
+    }
+    t
+}
+
+/// Runs the model: validates `params` and `opts` (an invalid configuration is an `Err`),
+/// integrates from the initial state of [`Model::initial_state`] to `opts.t_end` and returns
+/// the outputs. An integration failure is not an `Err`: the outputs up to the failure are
+/// returned with [`Simulation::failure`] set.
+pub fn simulate(params: &Params, opts: &ModelOptions) -> Result<Simulation, ModelError> {
+    let model = Model::new(*params, *opts)?;
+    let mut sys = Drillstring::new(model);
+    let y0 = model.initial_state();
+    let times = output_times(opts.t_end, opts.output_dt);
+    let mut iopts = Options::<11>::new(opts.rtol, opts.atol);
+    iopts.max_step = opts.max_step;
+    iopts.event_samples = opts.event_samples;
+    iopts.max_steps = opts.max_steps;
+    // Ordinary event bursts (wall hit + mode change at one instant) are not accumulation; a
+    // genuine Zeno sequence is caught by the chatter logic long before this.
+    iopts.zeno_events = 1000;
+    iopts.zeno_window = 1e-6;
+
+    let mut sim = Simulation {
+        f_bar: model.f_bar,
+        ..Default::default()
+    };
+    let n = times.len();
+    sim.t.reserve(n);
+    sim.states.reserve(n);
+    let result = {
+        let sim = &mut sim;
+        integrate::solve(
+            &mut sys,
+            0.0,
+            y0,
+            opts.t_end,
+            &times,
+            &iopts,
+            &mut |s: &Drillstring, t, y| record(s, t, y, sim),
+        )
+    };
+    match result {
+        Ok(outcome) => sim.stats = outcome.stats,
+        Err(e) => sim.failure = Some(ModelError::Solve(e)),
+    }
+    sim.events = std::mem::take(&mut sys.log);
+    sim.frictionless_fallbacks = sys.frictionless_fallbacks;
+    sim.summary = summarise(&model, &sim);
+    Ok(sim)
+}
+
+fn record(s: &Drillstring, t: f64, y: &State, sim: &mut Simulation) {
+    let m = &s.model;
+    let v_c = s.voltage(t, y);
+    let f = accelerations(m, t, y, v_c, s.contact());
+    let pubs = to_public(y);
+    sim.t.push(t);
+    sim.states.push(pubs);
+    let g = &mut sim.signals;
+    g.wob.push(f.wob);
+    g.tob.push(f.tob);
+    g.top_torque
+        .push(m.derived.k_t * (y[idx::PHI_RT] - y[idx::PHI]));
+    g.v_c.push(v_c);
+    g.current.push(y[idx::CURRENT]);
+    g.bit_speed.push(y[idx::PHI_DOT]);
+    g.table_speed.push(y[idx::PHI_RT_DOT]);
+    g.lateral_r.push(pubs[0]);
+    g.wall_force.push(f.f_r);
+    g.contact_mode.push(s.mode(y).code());
+}
+
+fn summarise(model: &Model, sim: &Simulation) -> Summary {
+    let g = &sim.signals;
+    let n = sim.t.len();
+    if n == 0 {
+        return Summary::default();
+    }
+    let nf = n as f64;
+    let frac = |pred: &dyn Fn(usize) -> bool| (0..n).filter(|&i| pred(i)).count() as f64 / nf;
+    let half = n / 2;
+    let last = n - half;
+    let mean_last = |v: &[f64]| v[half..].iter().sum::<f64>() / last.max(1) as f64;
+    Summary {
+        peak_bit_speed: g
+            .bit_speed
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max),
+        min_bit_speed: g.bit_speed.iter().copied().fold(f64::INFINITY, f64::min),
+        stick_fraction: frac(&|i| g.bit_speed[i].abs() < STICK_SPEED),
+        off_bottom_fraction: frac(&|i| g.wob[i] == 0.0),
+        n_impacts: sim
+            .events
+            .iter()
+            .filter(|e| matches!(e, ModelEvent::Impact { .. }))
+            .count(),
+        n_lift_offs: sim
+            .events
+            .iter()
+            .filter(|e| matches!(e, ModelEvent::LiftOff { .. }))
+            .count(),
+        peak_lateral: g.lateral_r.iter().copied().fold(0.0, f64::max),
+        rms_top_torque: (g.top_torque.iter().map(|v| v * v).sum::<f64>() / nf).sqrt(),
+        peak_top_torque: g.top_torque.iter().map(|v| v.abs()).fold(0.0, f64::max),
+        mean_wob_last_half: mean_last(&g.wob),
+        mean_bit_speed_last_half: mean_last(&g.bit_speed),
+        max_table_speed_deviation: g
+            .table_speed
+            .iter()
+            .map(|w| (w - model.params.omega_d).abs())
+            .fold(0.0, f64::max),
+        wall_contact_fraction: frac(&|i| g.contact_mode[i] != 0),
+    }
+}
+
+/// The model's derivative at (t, state) in public (polar) order, free flight (no wall force),
+/// bit contact from the state itself (WOB = k_c (x − s) if x ≥ s), V_c from
+/// `opts.controller`. r̈ = a_r + r θ̇², θ̈ = (a_θ − 2 ṙ θ̇)/r from the Cartesian accelerations;
+/// requires r > 0 (θ̈ is singular on the axis).
+pub fn derivative(
+    params: &Params,
+    opts: &ModelOptions,
+    t: f64,
+    state_public: &[f64; 11],
+) -> Result<[f64; 11], ModelError> {
+    let model = Model::new(*params, *opts)?;
+    Ok(derivative_with(&model, t, state_public))
+}
+
+/// [`derivative`] for an already validated [`Model`] (F̄ from the model's initial state).
+pub fn derivative_with(model: &Model, t: f64, state_public: &[f64; 11]) -> [f64; 11] {
+    let y = to_internal(state_public);
+    let v_c = model
+        .options
+        .controller
+        .voltage(&model.params, &model.derived, t, &y);
+    let dy = accelerations(model, t, &y, v_c, WallContact::Free).dy;
+    let (r, rd, th, thd) = (
+        state_public[0],
+        state_public[1],
+        state_public[2],
+        state_public[3],
+    );
+    let (s, c) = th.sin_cos();
+    let a_r = dy[idx::X_DOT] * c + dy[idx::Y_DOT] * s;
+    let a_t = -dy[idx::X_DOT] * s + dy[idx::Y_DOT] * c;
+    let mut out = [0.0; 11];
+    out[0] = rd;
+    out[1] = a_r + r * thd * thd;
+    out[2] = thd;
+    out[3] = (a_t - 2.0 * rd * thd) / r;
+    out[4..].copy_from_slice(&dy.as_slice()[4..]);
+    out
+}
