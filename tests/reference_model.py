@@ -183,9 +183,8 @@ def rhs(
     ddth = (e0 * (dphi**2 * sin_d - ddphi * cos_d) - ch_v * r * dth / M - 2.0 * dr * dth) / r
 
     # Eq. 4 and Eq. 5
-    ddphi_rt = (
-        -c["k_T"] * (phi_rt - phi) - p["c_rt"] * dphi_rt + p["n"] * p["k_m"] * cur
-    ) / c["J_d"]
+    table_torque = -c["k_T"] * (phi_rt - phi) - p["c_rt"] * dphi_rt + p["n"] * p["k_m"] * cur
+    ddphi_rt = table_torque / c["J_d"]
     dcur = (v_c - p["r_m"] * cur - p["k_m"] * p["n"] * dphi_rt) / p["l_m"]
 
     # Eq. 6 with Eq. 8

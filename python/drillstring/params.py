@@ -291,7 +291,15 @@ class Params:
                 value=rop,
                 allowed="ROP > 0 m/s",
             )
-        derived = Derived.from_params(self)
+        try:
+            derived = Derived.from_params(self)
+        except ArithmeticError as exc:  # e.g. a subnormal length cubed underflows to 0
+            raise ConfigError(
+                f"the derived quantities (Appendix A) cannot be computed: {exc}; some parameters"
+                " are far outside any real drillstring",
+                field="derived",
+                allowed="finite derived quantities",
+            ) from None
         for f in dataclasses.fields(derived):
             value = getattr(derived, f.name)
             if not math.isfinite(value):
