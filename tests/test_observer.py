@@ -1,0 +1,146 @@
+"""Bit-speed observer from surface measurements on the reduced model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from drillstring.lqr import design_table1, drift, reduced_model
+from drillstring.observer import (
+    MEASUREMENTS,
+    design_observer,
+    measurement_matrix,
+    observability_rank,
+    observer_drift,
+)
+from drillstring.params import Params
+from scipy.integrate import solve_ivp
+from scipy.linalg import null_space, solve_continuous_are
+
+SURFACE_THREE = ("table_speed", "current", "top_torque")
+
+
+def _obs_matrix(a, c):
+    blocks = [c]
+    for _ in range(a.shape[0] - 1):
+        blocks.append(blocks[-1] @ a)
+    return np.vstack(blocks)
+
+
+def test_rank_with_default_measurements_is_full():
+    p = Params.table1()
+    a, b = reduced_model(p)
+    assert observability_rank(a, measurement_matrix(p, MEASUREMENTS, load_torque=False)) == 5
+    a6, _, c6, _ = design_observer(p)
+    assert observability_rank(a6, c6) == 6
+
+
+def test_without_table_angle_only_the_integral_state_is_unobservable():
+    p = Params.table1()
+    a, _ = reduced_model(p)
+    c = measurement_matrix(p, SURFACE_THREE, load_torque=False)
+    assert observability_rank(a, c) == 4
+    # the unobservable subspace is exactly the table-angle error phi_rt - omega_d t, so the bit
+    # speed (z4) is observable from table speed, current and top torque alone (Section 3)
+    scale = np.diag([1.0, 1.0, 1.0, 1.0, 1e-2])  # make the columns comparable in size
+    ns = null_space(_obs_matrix(a, c) @ scale)
+    assert ns.shape == (5, 1)
+    np.testing.assert_allclose(np.abs(ns[:, 0]), [0, 1, 0, 0, 0], atol=1e-9)
+    with pytest.raises(ValueError, match="table_angle"):
+        design_observer(p, measurements=SURFACE_THREE, load_torque=False)
+
+
+def test_top_torque_row_is_k_t_times_the_wind_up():
+    p = Params.table1()
+    c = measurement_matrix(p, ("top_torque",), load_torque=False)
+    z = np.array([-0.1, 0, 0, 0, 0])  # phi - phi_rt = -0.1: table ahead of the bit
+    assert (c @ z)[0] == pytest.approx(0.1 * p.derived().k_t, rel=1e-15)
+
+
+@pytest.mark.parametrize("load_torque", [False, True])
+def test_observer_poles_in_left_half_plane(load_torque):
+    a, b, c, gain = design_observer(Params.table1(), load_torque=load_torque)
+    n = 6 if load_torque else 5
+    assert a.shape == (n, n) and b.shape == (n, 1) and c.shape == (4, n) and gain.shape == (n, 4)
+    poles = np.linalg.eigvals(a - gain @ c)
+    assert np.all(poles.real < -0.5), poles
+    # faster than the slowest closed-loop pole of the Table 1 LQR (about -0.21)
+    k = design_table1()
+    cl = np.linalg.eigvals(a[:5, :5] - b[:5] @ k.reshape(1, 5))
+    assert np.max(poles.real) < 2 * np.max(cl.real)
+
+
+def test_gain_solves_the_dual_riccati_equation():
+    noise_v = [1.0, 2.0, 3.0, 4.0]
+    a, _, c, gain = design_observer(
+        Params.table1(), process_noise=np.ones(6), measurement_noise=noise_v
+    )
+    w, v = np.eye(6), np.diag(noise_v)
+    p_ref = solve_continuous_are(a.T, c.T, w, v)
+    residual = a @ p_ref + p_ref @ a.T - p_ref @ c.T @ np.linalg.inv(v) @ c @ p_ref + w
+    assert np.max(np.abs(residual)) < 1e-8 * max(1.0, np.max(np.abs(p_ref)))
+    np.testing.assert_allclose(gain, p_ref @ c.T @ np.linalg.inv(v), rtol=1e-10)
+
+
+def _simulate(load_torque: bool, bit_torque: float, t_end: float = 30.0):
+    """Linear plant (Eqs. 18-20 in z, with the drift and a bit torque step at t = 2 s) under
+    the Table 1 LQR acting on the estimate; the observer starts 2 rad/s off in bit speed."""
+    p = Params.table1()
+    a5, b5 = reduced_model(p)
+    w5 = drift(p)
+    j = p.derived().j
+    a, b, c, gain = design_observer(p, load_torque=load_torque)
+    wo = observer_drift(p, load_torque=load_torque)
+    k = design_table1()
+    n = a.shape[0]
+
+    def f(t, s):
+        z, zh = s[:5], s[5:]
+        u = -k @ zh[:5]
+        dz = a5 @ z + b5[:, 0] * u + w5
+        dz[3] -= (bit_torque if t > 2.0 else 0.0) / j
+        y = c[:, :5] @ z  # the plant has no load-torque state; the measurement does not see it
+        dzh = a @ zh + b[:, 0] * u + wo + gain @ (y - c @ zh)
+        return np.concatenate([dz, dzh])
+
+    zh0 = np.zeros(n)
+    zh0[3] = 2.0  # 2 rad/s wrong initial bit-speed estimate
+    sol = solve_ivp(
+        f,
+        (0.0, t_end),
+        np.concatenate([np.zeros(5), zh0]),
+        rtol=1e-9,
+        atol=1e-9,
+        dense_output=True,
+        max_step=0.05,
+    )
+    assert sol.success
+    return sol
+
+
+def test_bit_speed_estimate_converges_from_a_wrong_start():
+    sol = _simulate(load_torque=False, bit_torque=0.0)
+    err = lambda t: abs(sol.sol(t)[5 + 3] - sol.sol(t)[3])  # noqa: E731
+    assert err(0.0) == pytest.approx(2.0)
+    assert err(5.0) < 0.05 * err(0.0)
+    assert max(err(t) for t in np.linspace(15, 30, 61)) < 1e-5
+
+
+def test_load_torque_state_removes_the_bias_of_an_unmodelled_bit_torque():
+    tob = 7.8e3  # about the Table 1 torque on bit
+    plain = _simulate(load_torque=False, bit_torque=tob)
+    augmented = _simulate(load_torque=True, bit_torque=tob)
+    bias = lambda s, t: s.sol(t)[5 + 3] - s.sol(t)[3]  # noqa: E731
+    late = np.linspace(20, 30, 41)
+    # without the load-torque state the estimate stays off
+    assert min(abs(bias(plain, t)) for t in late) > 1e-2
+    # with it, the estimate tracks the true bit speed, and the load torque is identified
+    assert max(abs(bias(augmented, t)) for t in late) < 1e-6
+    viscous = Params.table1().derived().c_v * Params.table1().omega_d
+    assert augmented.sol(30.0)[5 + 5] == pytest.approx(tob + viscous, rel=1e-5)
+
+
+def test_unknown_measurement_is_rejected():
+    with pytest.raises(ValueError, match="subset of"):
+        measurement_matrix(Params.table1(), ("bit_speed",))
+    with pytest.raises(ValueError, match=r"measurement_noise: expected \(4, 4\) but found"):
+        design_observer(Params.table1(), measurement_noise=[1.0, 1.0])
