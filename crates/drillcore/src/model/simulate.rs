@@ -25,6 +25,9 @@ pub const EV_SLIP: usize = 3;
 /// Event index: sliding stops, g = σ v_s − v_stick (sliding).
 pub const EV_STICK: usize = 4;
 const N_EVENTS: usize = 5;
+/// Relative distance inside the wall at which free flight restarts after an impact or a
+/// departure from the wall.
+const INSIDE: f64 = 1e-9;
 
 /// Collar/wall contact mode, as reported in outputs and the event log.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -206,6 +209,9 @@ impl Drillstring {
         }
         let imp = wall::impact(&self.model, y, e);
         self.note_impact(t, &imp);
+        // Restart just inside the wall: the wall function starts negative, so the next
+        // crossing is seen however soon it comes (a start at g = 0 would hide it).
+        wall::project_to_radius(y, c * (1.0 - INSIDE));
         Jump::Reset
     }
 
@@ -228,7 +234,7 @@ impl Drillstring {
         self.max_overshoot = self.max_overshoot.max(r - c);
         // Just inside the wall, moving inwards or tangentially, so the wall event does not
         // fire again at once.
-        wall::project_to_radius(y, c * (1.0 - 1e-9));
+        wall::project_to_radius(y, c * (1.0 - INSIDE));
         if wall::radial_velocity(y) > 0.0 {
             wall::remove_radial_velocity(y);
         }
