@@ -168,6 +168,7 @@ def test_ints_and_numpy_scalars_become_floats():
         ({"d_i": 0.3}, "d_i", ["d_i = 0.3", "< d_o = 0.2286 m"]),
         ({"d_h": 0.2}, "d_h", ["d_h = 0.2", "> d_o = 0.2286 m"]),
         ({"dbar_i": 0.13}, "dbar_i", ["dbar_i = 0.13", "< dbar_o = 0.127 m"]),
+        ({"e_0": 0.2}, "e_0", ["e_0 = 0.2", "< d_o / 2 = 0.1143 m"]),
         ({"c_2": -1e-2}, "c_2", ["ROP", "Eq. 13", "0 < ROP"]),
         ({"poisson_ratio": 0.5}, "poisson_ratio", ["(-1, 0.5)"]),
     ],
@@ -240,7 +241,7 @@ def test_property_construct_or_config_error(data):
     # constructed: every value finite, relations hold, derived values finite and positive
     values = p.to_dict()
     assert all(math.isfinite(v) for v in values.values())
-    assert p.d_i < p.d_o < p.d_h and p.dbar_i < p.dbar_o
+    assert p.d_i < p.d_o < p.d_h and p.dbar_i < p.dbar_o and p.e_0 < p.d_o / 2
     assert 0.0 <= p.restitution <= 1.0 and p.mu >= 0 and p.mu_w >= 0 and p.zeta >= 0
     d = p.derived()
     assert d.rop > 0 and d.m_a > 0 and d.j > 0 and d.k_t > 0 and d.clearance > 0

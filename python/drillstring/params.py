@@ -177,7 +177,7 @@ class Params:
         0.0127,
         "e_0",
         "m",
-        "eccentricity of the collars' mass centre",
+        "eccentricity of the collars' mass centre (< d_o / 2)",
         _LENGTH0,
         _hint_metres("e_0"),
     )
@@ -281,6 +281,10 @@ class Params:
             raise _range_error("d_h", self.d_h, f"> d_o = {self.d_o:g} m")
         if not self.dbar_i < self.dbar_o:
             raise _range_error("dbar_i", self.dbar_i, f"< dbar_o = {self.dbar_o:g} m")
+        if not self.e_0 < 0.5 * self.d_o:
+            raise _range_error(
+                "e_0", self.e_0, f"< d_o / 2 = {0.5 * self.d_o:g} m (mass centre inside the collar)"
+            )
         rop = _rop(self)
         if not (rop > 0.0 and math.isfinite(rop)):
             raise ConfigError(
