@@ -158,3 +158,22 @@ fn outputs_are_on_the_requested_grid_and_consistent() {
     assert!((sim.states[0][5] - p.omega_d).abs() < 1e-12);
     assert!((sim.signals.top_torque[0] - d.c_v * p.omega_d).abs() < 1e-9);
 }
+
+#[test]
+fn integration_failure_keeps_outputs_and_reports_the_time() {
+    let p = Params::table1();
+    let o = ModelOptions {
+        t_end: 10.0,
+        max_steps: 300,
+        ..Default::default()
+    };
+    let sim = simulate(&p, &o).unwrap();
+    let err = sim.failure.as_ref().expect("step budget exhausted");
+    let t_fail = err.time().expect("failure time");
+    eprintln!("failure: {err} (t = {t_fail})");
+    assert!(t_fail > 0.0 && t_fail < 10.0);
+    assert!(err.to_string().contains("step budget"));
+    // Outputs up to the failure are kept.
+    assert!(!sim.t.is_empty() && *sim.t.last().unwrap() <= t_fail);
+    assert_eq!(sim.t.len(), sim.signals.wob.len());
+}

@@ -268,3 +268,45 @@ fn perfectly_plastic_chattering_ends_in_contact() {
         .fold(f64::NEG_INFINITY, f64::max);
     assert!(over < 1e-6, "{over}");
 }
+
+#[test]
+fn high_wall_friction_gives_rolling_contact_with_the_constraint_held() {
+    // μ_w = 1.5: after the impacts the collar rolls along the wall (backward whirl) until the
+    // friction needed leaves the cone, then slides.
+    let (mut p, o) = impact_case();
+    p.mu_w = 1.5;
+    p.restitution = 0.2;
+    let sim = simulate(&p, &o).unwrap();
+    assert!(sim.failure.is_none(), "{:?}", sim.failure);
+    let d = p.derived();
+    let (mut n_roll, mut max_slip, mut max_gap) = (0, 0.0f64, 0.0f64);
+    for (s, m) in sim.states.iter().zip(&sim.signals.contact_mode) {
+        if *m == 1 {
+            n_roll += 1;
+            let vs = s[0] * s[3] + d.r_collar * s[5];
+            max_slip = max_slip.max(vs.abs());
+            max_gap = max_gap.max((s[0] - d.clearance).abs());
+            // Backward whirl: θ̇ has the opposite sign of φ̇.
+            assert!(s[3] * s[5] < 0.0);
+        }
+    }
+    let roll_to_slide = sim
+        .events
+        .iter()
+        .filter(|e| {
+            matches!(
+                e,
+                ModelEvent::ContactMode {
+                    from: ContactMode::Rolling,
+                    to: ContactMode::Sliding,
+                    ..
+                }
+            )
+        })
+        .count();
+    eprintln!("rolling samples {n_roll}, max |v_s| {max_slip:e}, max |r - c| {max_gap:e}, roll->slide {roll_to_slide}");
+    assert!(n_roll > 100, "rolling happens: {n_roll}");
+    assert!(roll_to_slide >= 1);
+    assert!(max_slip < 1e-5, "rolling without slip: {max_slip}");
+    assert!(max_gap < 1e-6, "on the wall: {max_gap}");
+}
