@@ -166,22 +166,44 @@ def test_core_dict_keys_and_types():
         "wall.model",
         "wall.k_w",
         "wall.c_w",
+        "wall.v_eps",
         "wall.rest_threshold",
         "solver.rtol",
         "solver.atol",
         "solver.max_step",
         "solver.event_samples",
+        "solver.max_steps",
         "run.t_end",
         "run.dt",
         "run.r0",
         "model.tob_model",
         "model.elastic_moment",
     }
-    assert {k for k in core if not k.startswith("params.")} == expected_rest
+    assert {k for k in core if not k.startswith("params.")} == expected_rest  # lqr: no kp/ki/kt
     assert core["params.f_0"] == 1e5 and core["params.omega_d"] == 11.6
     assert core["controller.kind"] == "lqr"
     assert [core[f"controller.k{i}"] for i in range(1, 6)] == list(TABLE1_GAINS)
     assert core["model.elastic_moment"] == 1.0 and core["solver.event_samples"] == 4.0
+
+
+@pytest.mark.parametrize(
+    ("kind", "native"),
+    [
+        ("open_loop", set()),
+        ("lqr", set()),
+        ("pi", {"kp", "ki"}),
+        ("torque_feedback", {"kp", "ki", "kt"}),
+    ],
+)
+def test_core_dict_native_gains_only_where_used(kind, native):
+    cfg = Config.paper(kind)
+    core = cfg.to_core_dict()
+    present = {
+        k.split(".")[1] for k in core if k in ("controller.kp", "controller.ki", "controller.kt")
+    }
+    assert present == native
+    for name in native:
+        assert core[f"controller.{name}"] == getattr(cfg.controller, name)
 
 
 def _law(kind: str, cfg: ControllerConfig, p: Params, z: np.ndarray) -> float:
@@ -232,8 +254,8 @@ _PARAM_NAMES = [f.name for f in dataclasses.fields(Params)]
 _KEYS = {
     "params": _PARAM_NAMES,
     "controller": ["kind", "gains", "kp", "ki", "kt"],
-    "wall": ["model", "k_w", "c_w", "rest_threshold"],
-    "solver": ["rtol", "atol", "max_step", "event_samples"],
+    "wall": ["model", "k_w", "c_w", "v_eps", "rest_threshold"],
+    "solver": ["rtol", "atol", "max_step", "event_samples", "max_steps"],
     "run": ["t_end", "dt", "r0"],
     "model": ["tob_model", "elastic_moment"],
 }

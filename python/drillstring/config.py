@@ -10,7 +10,7 @@ Table 1 / default value)::
     kind = "lqr"
     gains = [-20.0, 10.0, 1.6, 5.7, 0.013]
     [wall]            # model = "impact" | "compliant"
-    [solver]          # rtol, atol, max_step, event_samples
+    [solver]          # rtol, atol, max_step, event_samples, max_steps
     [run]             # t_end, dt, r0
     [model]           # tob_model = "radius_scaled" | "literal", elastic_moment = true
 
@@ -238,20 +238,26 @@ class WallConfig:
     c_w : float
         Compliant wall damping, N s/m, >= 0; default 2.7e5 (a restitution of about 0.5 for
         k_w = 1e8 N/m and the Table 1 lateral mass m + m_f).
+    v_eps : float
+        Compliant wall: slip speed, m/s, > 0, of the regularised Coulomb friction
+        -mu_w F_r tanh(v_s / v_eps); default 1e-3.
     rest_threshold : float
-        Normal approach speed, m/s, >= 0, below which an impact ends the bouncing and the
-        collar stays in sustained contact (rolling or sliding); default 1e-3.
+        Impact wall: normal approach speed, m/s, >= 0, below which an impact ends the bouncing
+        and the collar stays in sustained contact (rolling or sliding); default 1e-3 (the
+        Rust ``ContactOptions::sticking_velocity``).
     """
 
     model: str = "impact"
     k_w: float = 1e8
     c_w: float = 2.7e5
+    v_eps: float = 1e-3
     rest_threshold: float = 1e-3
 
     def __post_init__(self) -> None:
         _check_choice("model", self.model, WALL_MODELS)
         _set(self, "k_w", check_real("k_w", self.k_w, _POSITIVE, "N/m"))
         _set(self, "c_w", check_real("c_w", self.c_w, _NONNEGATIVE, "N s/m"))
+        _set(self, "v_eps", check_real("v_eps", self.v_eps, _POSITIVE, "m/s"))
         _set(
             self,
             "rest_threshold",
@@ -270,22 +276,26 @@ class SolverConfig:
     atol : float
         Absolute tolerance, > 0; default 1e-9.
     max_step : float
-        Largest step, s, > 0; default 1e-2.
+        Largest step, s, > 0; default 0.05.
     event_samples : int
         Interior points per step at which event functions are sampled so that two crossings
         within one step are not missed, >= 1; default 4.
+    max_steps : int
+        Step budget of the whole run, >= 1; default 10 000 000.
     """
 
     rtol: float = 1e-6
     atol: float = 1e-9
-    max_step: float = 1e-2
+    max_step: float = 0.05
     event_samples: int = 4
+    max_steps: int = 10_000_000
 
     def __post_init__(self) -> None:
         _set(self, "rtol", check_real("rtol", self.rtol, _Range(0.0, 1.0, False, False)))
         _set(self, "atol", check_real("atol", self.atol, _POSITIVE))
         _set(self, "max_step", check_real("max_step", self.max_step, _POSITIVE, "s"))
         _set(self, "event_samples", _check_int("event_samples", self.event_samples, 1))
+        _set(self, "max_steps", _check_int("max_steps", self.max_steps, 1))
 
 
 @dataclass(frozen=True)
@@ -445,15 +455,21 @@ class Config:
         Keys are ``"<section>.<field>"``:
 
         - ``params.<name>`` for every :class:`Params` field (float, SI; names as in Rust);
-        - ``controller.kind`` (str, one of :data:`CONTROLLER_KINDS`) and ``controller.k1`` ..
-          ``controller.k5`` (float): the gains for which Eq. 21,
-          ``V_c = K_m n omega_d - sum K_i z_i``, is the controller's law, for every kind
-          (see :meth:`ControllerConfig.equivalent_gains`). For ``lqr_observer`` the gains act
-          on the observer's estimate; its matrices come from :meth:`observer_arrays`;
-        - ``wall.model`` (str), ``wall.k_w``, ``wall.c_w``, ``wall.rest_threshold``;
-        - ``solver.rtol``, ``solver.atol``, ``solver.max_step``, ``solver.event_samples``
-          (an integer stored as float);
-        - ``run.t_end``, ``run.dt``, ``run.r0``;
+        - ``controller.kind`` (str, one of :data:`CONTROLLER_KINDS`);
+        - ``controller.k1`` .. ``controller.k5`` (float), for every kind: the gains for which
+          Eq. 21, ``V_c = K_m n omega_d - sum K_i z_i``, is the controller's law (see
+          :meth:`ControllerConfig.equivalent_gains`; zeros for ``open_loop``). For ``lqr`` and
+          ``lqr_observer`` they are the configured gains (``StateFeedback { k }`` in Rust); for
+          ``lqr_observer`` they act on the observer's estimate, whose matrices come from
+          :meth:`observer_arrays`;
+        - ``controller.kp``, ``controller.ki`` (``pi``, ``torque_feedback``) and
+          ``controller.kt`` (``torque_feedback``): the native gains of Rust's
+          ``Controller::Pi`` / ``Controller::TorqueFeedback``, present only for those kinds;
+        - ``wall.model`` (str), ``wall.k_w``, ``wall.c_w``, ``wall.v_eps``,
+          ``wall.rest_threshold`` (Rust ``contact.sticking_velocity``);
+        - ``solver.rtol``, ``solver.atol``, ``solver.max_step``, ``solver.event_samples``,
+          ``solver.max_steps`` (integers stored as floats);
+        - ``run.t_end``, ``run.dt`` (Rust ``output_dt``), ``run.r0`` (Rust ``initial.r``);
         - ``model.tob_model`` (str), ``model.elastic_moment`` (1.0 or 0.0).
         """
         out: dict[str, float | str] = {}
@@ -462,6 +478,10 @@ class Config:
         out["controller.kind"] = self.controller.kind
         for i, k in enumerate(self.controller.equivalent_gains(self.params), start=1):
             out[f"controller.k{i}"] = float(k)
+        for name in ("kp", "ki", "kt"):
+            value = getattr(self.controller, name)
+            if value is not None:
+                out[f"controller.{name}"] = float(value)
         for name in ("wall", "solver", "run", "model"):
             section = getattr(self, name)
             for f in dataclasses.fields(section):
