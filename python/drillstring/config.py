@@ -439,8 +439,12 @@ class Config:
 
     def dumps(self) -> str:
         """The configuration as TOML text (every value written, so the file is complete)."""
-        import tomli_w
-
+        try:
+            import tomli_w  # the standard library reads TOML but does not write it
+        except ImportError as exc:
+            raise ImportError(
+                "saving a configuration needs the tomli-w package: pip install tomli-w"
+            ) from exc
         return tomli_w.dumps(self.to_dict())
 
     def save(self, path: str | Path) -> None:
