@@ -9,6 +9,7 @@ from drillstring.observer import (
     MEASUREMENTS,
     design_observer,
     measurement_matrix,
+    observability_matrix,
     observability_rank,
     observer_drift,
 )
@@ -17,13 +18,6 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import null_space, solve_continuous_are
 
 SURFACE_THREE = ("table_speed", "current", "top_torque")
-
-
-def _obs_matrix(a, c):
-    blocks = [c]
-    for _ in range(a.shape[0] - 1):
-        blocks.append(blocks[-1] @ a)
-    return np.vstack(blocks)
 
 
 def test_rank_with_default_measurements_is_full():
@@ -42,7 +36,7 @@ def test_without_table_angle_only_the_integral_state_is_unobservable():
     # the unobservable subspace is exactly the table-angle error phi_rt - omega_d t, so the bit
     # speed (z4) is observable from table speed, current and top torque alone (Section 3)
     scale = np.diag([1.0, 1.0, 1.0, 1.0, 1e-2])  # make the columns comparable in size
-    ns = null_space(_obs_matrix(a, c) @ scale)
+    ns = null_space(observability_matrix(a, c) @ scale)
     assert ns.shape == (5, 1)
     np.testing.assert_allclose(np.abs(ns[:, 0]), [0, 1, 0, 0, 0], atol=1e-9)
     with pytest.raises(ValueError, match="table_angle"):

@@ -45,7 +45,7 @@ import numpy as np
 
 from .errors import ConfigError, ConfigTypeError
 from .lqr import TABLE1_GAINS
-from .params import Params, _Range, check_real
+from .params import _FINITE, _NONNEGATIVE, _POSITIVE, Params, _Range, check_real
 
 __all__ = [
     "CONTROLLER_KINDS",
@@ -77,10 +77,6 @@ _GAIN_USERS = {
     "ki": ("pi", "torque_feedback"),
     "kt": ("torque_feedback",),
 }
-
-_POSITIVE = _Range(lo=0.0, lo_inclusive=False)
-_NONNEGATIVE = _Range(lo=0.0)
-_FINITE = _Range()
 
 
 def _check_choice(name: str, value: object, choices: tuple[str, ...]) -> str:

@@ -47,6 +47,7 @@ __all__ = [
     "DEFAULT_MEASUREMENTS",
     "design_observer",
     "measurement_matrix",
+    "observability_matrix",
     "observability_rank",
     "observer_drift",
     "observer_model",
@@ -123,13 +124,17 @@ def measurement_matrix(
     return c
 
 
-def observability_rank(a: np.ndarray, c: np.ndarray) -> int:
-    """Rank of the observability matrix ``[C; C A; ...; C A^(n-1)]``."""
-    n = a.shape[0]
+def observability_matrix(a: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The observability matrix ``[C; C A; ...; C A^(n-1)]``, shape (n p, n)."""
     blocks = [c]
-    for _ in range(n - 1):
+    for _ in range(a.shape[0] - 1):
         blocks.append(blocks[-1] @ a)
-    obs = np.vstack(blocks)
+    return np.vstack(blocks)
+
+
+def observability_rank(a: np.ndarray, c: np.ndarray) -> int:
+    """Rank of :func:`observability_matrix`, with its columns scaled to unit size."""
+    obs = observability_matrix(a, c)
     # Scale the columns: the states differ by orders of magnitude in size (rad against A).
     obs = obs / np.maximum(np.abs(obs).max(axis=0), 1e-300)
     return int(np.linalg.matrix_rank(obs))
