@@ -37,17 +37,24 @@ fn radial_and_tangential(y: &drillcore::model::State) -> (f64, f64) {
     ((x * xd + yy * yd) / r, (x * yd - yy * xd) / r)
 }
 
-#[test]
-fn impact_map_invariants_over_random_states() {
-    let mut rng = Rng(0xDEAD_BEEF_1234_5678);
+/// Checks the impact-map invariants at `n` random pre-impact states with restitution, wall
+/// friction and eccentricity drawn from the given ranges; returns (rolling, sliding, capped,
+/// fallback) counts.
+fn check_impacts(
+    seed: u64,
+    n: usize,
+    e: (f64, f64),
+    mu: (f64, f64),
+    e0: (f64, f64),
+) -> (usize, usize, usize, usize) {
+    let mut rng = Rng(seed);
     let base = Params::table1();
     let (mut n_roll, mut n_slide, mut n_capped, mut n_fallback) = (0, 0, 0, 0);
-    for _ in 0..20_000 {
-        // Random restitution, friction and a larger eccentricity to strengthen the coupling.
+    for _ in 0..n {
         let p = Params {
-            restitution: rng.uniform(0.0, 1.0),
-            mu_w: rng.uniform(0.0, 1.0),
-            e_0: rng.uniform(0.0, 0.1),
+            restitution: rng.uniform(e.0, e.1),
+            mu_w: rng.uniform(mu.0, mu.1),
+            e_0: rng.uniform(e0.0, e0.1),
             ..base
         };
         let model = Model::new(p, ModelOptions::default()).unwrap();
@@ -103,8 +110,28 @@ fn impact_map_invariants_over_random_states() {
             }
         }
     }
-    eprintln!("rolling {n_roll}, sliding {n_slide}, restitution capped {n_capped}, frictionless fallback {n_fallback}");
-    assert!(n_roll > 1000 && n_slide > 1000, "both branches exercised");
+    (n_roll, n_slide, n_capped, n_fallback)
+}
+
+#[test]
+fn impact_map_invariants_over_random_states() {
+    // Table 1-like: any e, μ_w ∈ [0, 1], e_0 up to 0.1 m.
+    let (roll, slide, capped, fallback) = check_impacts(
+        0xDEAD_BEEF_1234_5678,
+        20_000,
+        (0.0, 1.0),
+        (0.0, 1.0),
+        (0.0, 0.1),
+    );
+    eprintln!("typical: rolling {roll}, sliding {slide}, restitution capped {capped}, frictionless fallback {fallback}");
+    assert!(roll > 1000 && slide > 1000, "both branches exercised");
+    // Strong coupling (mass centre near the collar surface), nearly elastic, high friction:
+    // where Newton restitution with rolling could create energy.
+    let (roll, slide, capped, fallback) =
+        check_impacts(7, 20_000, (0.9, 1.0), (0.5, 5.0), (0.08, 0.114));
+    eprintln!("strong coupling: rolling {roll}, sliding {slide}, restitution capped {capped}, frictionless fallback {fallback}");
+    assert!(roll > 1000 && slide > 100, "both branches exercised");
+    assert!(capped > 0, "the energy cap on the restitution is exercised");
 }
 
 #[test]
