@@ -21,6 +21,13 @@ fn main() {
             "f_0" => p.f_0 = x,
             "t_end" => o.t_end = x,
             "r0" => o.initial.r = x,
+            "rtol" => o.rtol = x,
+            "tob" => {
+                if v == "literal" {
+                    o.tob_model = drillcore::model::TobModel::Literal;
+                }
+            }
+            "atol" => o.atol = x,
             "controller" => {
                 o.controller = match v {
                     "closed" => Controller::table1_state_feedback(),

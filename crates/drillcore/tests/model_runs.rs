@@ -177,3 +177,29 @@ fn integration_failure_keeps_outputs_and_reports_the_time() {
     assert!(!sim.t.is_empty() && *sim.t.last().unwrap() <= t_fail);
     assert_eq!(sim.t.len(), sim.signals.wob.len());
 }
+
+#[test]
+fn literal_tob_reading_defeats_the_table1_gains() {
+    // MODEL-NOTES evidence for the radius-scaled TOB: with Eq. 11 as printed (≈ 35 kN m) the
+    // Table 1 controller does not stop stick–slip and bit bounce, contradicting Section 4.
+    let p = Params::table1();
+    let o = ModelOptions {
+        controller: Controller::table1_state_feedback(),
+        tob_model: drillcore::model::TobModel::Literal,
+        t_end: 30.0,
+        ..Default::default()
+    };
+    let sim = simulate(&p, &o).unwrap();
+    assert!(sim.failure.is_none(), "{:?}", sim.failure);
+    let late = sample_at(&sim, 15.0);
+    let min_late = sim.signals.bit_speed[late..]
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    eprintln!(
+        "literal TOB, closed loop: {:?}, min bit speed after 15 s {min_late}",
+        sim.summary
+    );
+    assert!(sim.summary.n_lift_offs > 0);
+    assert!(min_late < 0.1 * p.omega_d);
+}
