@@ -85,14 +85,14 @@ def test_rop_and_depth_of_cut():
 def test_appendix_a_closed_forms():
     p = Params.table1()
     d = p.derived()
-    assert d.g == pytest.approx(210e9 / 2.6, rel=1e-15)
+    assert d.shear_modulus == pytest.approx(210e9 / 2.6, rel=1e-15)
     # a thick-walled tube: I_A = (pi/4) (R^4 - r^4), I_p = (pi/2) (R^4 - r^4)
     assert d.i_a == pytest.approx(math.pi / 4 * (0.1143**4 - 0.0381**4), rel=1e-12)
     assert d.i_p == pytest.approx(math.pi / 2 * (0.0635**4 - 0.0475**4), rel=1e-12)
     # (A.2) is half the collar section's mass (one-mode projection)
     area = math.pi / 4 * (0.2286**2 - 0.0762**2)
     assert d.m == pytest.approx(0.5 * 7850 * area * 19.81, rel=1e-12)
-    assert d.k_t == pytest.approx(d.g * d.i_p / 2000, rel=1e-15)
+    assert d.k_t == pytest.approx(d.shear_modulus * d.i_p / 2000, rel=1e-15)
     assert d.c_h == pytest.approx(2 / (3 * math.pi) * 1500 * 1 * 0.2286 * 19.81, rel=1e-15)
     assert d.clearance == pytest.approx(0.1, rel=1e-12)
     assert d.r_collar == 0.1143 and d.r_h == 0.2143

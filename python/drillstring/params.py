@@ -403,7 +403,7 @@ class Derived:
     """Lumped parameters of Appendix A, the operating point and the critical frequencies.
 
     Attributes (SI units): ``i_a`` collar area moment I_A = pi (d_o^4 - d_i^4) / 64; ``i_p``
-    drill-pipe polar moment I_p = pi (dbar_o^4 - dbar_i^4) / 32; ``g`` shear modulus
+    drill-pipe polar moment I_p = pi (dbar_o^4 - dbar_i^4) / 32; ``shear_modulus`` G =
     E / (2 (1 + nu)); ``j`` (A.1); ``m`` (A.2); ``m_f`` (A.3); ``m_lat`` = m + m_f; ``k_0`` =
     k(0, 0) (A.4); ``k_t`` (A.5); ``c_h`` (A.6, with 2/(3 pi)); ``c_v`` (A.7); ``m_a`` (A.8);
     ``k_a`` (A.9); ``j_drive`` = J_rt + n^2 J_m; ``clearance`` = (d_h - d_o) / 2; ``r_collar`` =
@@ -414,7 +414,7 @@ class Derived:
 
     i_a: float
     i_p: float
-    g: float
+    shear_modulus: float
     j: float
     m: float
     m_f: float
@@ -444,13 +444,13 @@ class Derived:
         pi = math.pi
         i_a = pi * (_pow4(p.d_o) - _pow4(p.d_i)) / 64.0
         i_p = pi * (_pow4(p.dbar_o) - _pow4(p.dbar_i)) / 32.0
-        g = p.young_modulus / (2.0 * (1.0 + p.poisson_ratio))
+        shear_modulus = p.young_modulus / (2.0 * (1.0 + p.poisson_ratio))
         j = 2.0 * p.rho * i_a * p.l_2 + p.rho * i_p * p.l_3 / 3.0
         m = p.rho * pi * (p.d_o * p.d_o - p.d_i * p.d_i) * p.l_1 / 8.0
         m_f = pi * p.rho_f * (p.d_i * p.d_i + p.added_mass_coefficient * p.d_o * p.d_o)
         m_f *= p.l_1 / 8.0
         k_0 = p.young_modulus * i_a * pi**4 / (2.0 * p.l_1 * p.l_1 * p.l_1)
-        k_t = g * i_p / p.l_3
+        k_t = shear_modulus * i_p / p.l_3
         c_h = 2.0 / (3.0 * pi) * p.rho_f * p.drag_coefficient * p.d_o * p.l_1
         c_v = pi * p.mu_f * p.d_o * p.d_o * p.d_o * p.l_2 / (2.0 * (p.d_h - p.d_o))
         pipe_area = pi * (p.dbar_o * p.dbar_o - p.dbar_i * p.dbar_i)
@@ -461,7 +461,7 @@ class Derived:
         return cls(
             i_a=i_a,
             i_p=i_p,
-            g=g,
+            shear_modulus=shear_modulus,
             j=j,
             m=m,
             m_f=m_f,
