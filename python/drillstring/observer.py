@@ -17,7 +17,9 @@ and uses the measured deviations (all taken at the surface)::
 Observer, with ``(A, B, C, L)`` from :func:`design_observer` and ``w`` from
 :func:`observer_drift`::
 
-    dzhat/dt = A zhat + B u + w + L (y - C zhat)
+    dzhat/dt = A zhat + B u + w + L (y - C zhat),     u = V_c - K_m n omega_d
+
+and the controller of Eq. 21 then uses the estimate: ``u = -K zhat[:5]``.
 
 Why the table angle: with table speed, current and top torque alone the integral state
 ``phi_rt - omega_d t`` is unobservable (nothing depends on it; the observability matrix has
