@@ -22,6 +22,8 @@ fn main() {
             "t_end" => o.t_end = x,
             "r0" => o.initial.r = x,
             "rtol" => o.rtol = x,
+            "phi0" => o.initial.phi = x,
+            "theta0" => o.initial.theta = x,
             "tob" => {
                 if v == "literal" {
                     o.tob_model = drillcore::model::TobModel::Literal;

@@ -142,44 +142,50 @@ impl Params {
 
     /// All fields with their names, in declaration order (used by validation and bindings).
     pub fn fields(&self) -> [(&'static str, f64); 37] {
+        let mut copy = *self;
+        copy.fields_mut().map(|(name, v)| (name, *v))
+    }
+
+    /// All fields by name, mutable, in declaration order (bindings set parameters by name).
+    pub fn fields_mut(&mut self) -> [(&'static str, &mut f64); 37] {
         [
-            ("young_modulus", self.young_modulus),
-            ("poisson_ratio", self.poisson_ratio),
-            ("rho", self.rho),
-            ("d_o", self.d_o),
-            ("d_i", self.d_i),
-            ("e_0", self.e_0),
-            ("l_1", self.l_1),
-            ("l_2", self.l_2),
-            ("l_3", self.l_3),
-            ("dbar_o", self.dbar_o),
-            ("dbar_i", self.dbar_i),
-            ("c_a", self.c_a),
-            ("rho_f", self.rho_f),
-            ("drag_coefficient", self.drag_coefficient),
-            ("added_mass_coefficient", self.added_mass_coefficient),
-            ("mu_f", self.mu_f),
-            ("d_h", self.d_h),
-            ("j_rt", self.j_rt),
-            ("j_m", self.j_m),
-            ("c_rt", self.c_rt),
-            ("n", self.n),
-            ("r_m", self.r_m),
-            ("l_m", self.l_m),
-            ("k_m", self.k_m),
-            ("f_0", self.f_0),
-            ("k_c", self.k_c),
-            ("s_0", self.s_0),
-            ("mu", self.mu),
-            ("zeta", self.zeta),
-            ("alpha_1", self.alpha_1),
-            ("alpha_2", self.alpha_2),
-            ("c_1", self.c_1),
-            ("c_2", self.c_2),
-            ("n_b", self.n_b),
-            ("omega_d", self.omega_d),
-            ("restitution", self.restitution),
-            ("mu_w", self.mu_w),
+            ("young_modulus", &mut self.young_modulus),
+            ("poisson_ratio", &mut self.poisson_ratio),
+            ("rho", &mut self.rho),
+            ("d_o", &mut self.d_o),
+            ("d_i", &mut self.d_i),
+            ("e_0", &mut self.e_0),
+            ("l_1", &mut self.l_1),
+            ("l_2", &mut self.l_2),
+            ("l_3", &mut self.l_3),
+            ("dbar_o", &mut self.dbar_o),
+            ("dbar_i", &mut self.dbar_i),
+            ("c_a", &mut self.c_a),
+            ("rho_f", &mut self.rho_f),
+            ("drag_coefficient", &mut self.drag_coefficient),
+            ("added_mass_coefficient", &mut self.added_mass_coefficient),
+            ("mu_f", &mut self.mu_f),
+            ("d_h", &mut self.d_h),
+            ("j_rt", &mut self.j_rt),
+            ("j_m", &mut self.j_m),
+            ("c_rt", &mut self.c_rt),
+            ("n", &mut self.n),
+            ("r_m", &mut self.r_m),
+            ("l_m", &mut self.l_m),
+            ("k_m", &mut self.k_m),
+            ("f_0", &mut self.f_0),
+            ("k_c", &mut self.k_c),
+            ("s_0", &mut self.s_0),
+            ("mu", &mut self.mu),
+            ("zeta", &mut self.zeta),
+            ("alpha_1", &mut self.alpha_1),
+            ("alpha_2", &mut self.alpha_2),
+            ("c_1", &mut self.c_1),
+            ("c_2", &mut self.c_2),
+            ("n_b", &mut self.n_b),
+            ("omega_d", &mut self.omega_d),
+            ("restitution", &mut self.restitution),
+            ("mu_w", &mut self.mu_w),
         ]
     }
 
@@ -315,6 +321,11 @@ impl Params {
     /// The lumped parameters of Appendix A and the constants the right-hand side needs.
     pub fn derived(&self) -> Derived {
         Derived::new(self)
+    }
+
+    /// The linear uncoupled critical frequencies of Section 4 (rad/s).
+    pub fn critical_frequencies(&self) -> CriticalFrequencies {
+        Derived::new(self).critical_frequencies(self)
     }
 }
 
