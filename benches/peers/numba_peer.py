@@ -22,15 +22,16 @@ before timing.
 from __future__ import annotations
 
 import math
+import os
+import sys
 import time
 
 import numpy as np
 from numba import njit
 
-try:
-    from . import model_numpy as mn
-except ImportError:  # run as a script from benches/peers
-    import model_numpy as mn
+# The peers are top-level modules of benches/peers (one import name, so numba's cache holds).
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import model_numpy as mn  # noqa: E402
 
 # Parameter array layout.
 (P_E0, P_S0, P_NB, P_KC, P_ALPHA1, P_ALPHA2, P_LEVER, P_TOBCUT, P_K0, P_KTOB, P_KWOB, P_CH,
@@ -374,6 +375,15 @@ def dense_eval(r, t0, h, t, out):
 
 
 @jit
+def dense_to_row(r, t0, h, t, out, j):
+    """The interpolant at t into row j of out."""
+    s = (t - t0) / h if h != 0.0 else 0.0
+    s1 = 1.0 - s
+    for i in range(11):
+        out[j, i] = r[0, i] + (r[1, i] + (r[2, i] + (r[3, i] + r[4, i] * s1) * s) * s1) * s
+
+
+@jit
 def refine(p, ctrl, gains, r, t0, h, i, a, b, fa, fb, mode, direction, g, yw, dy):
     """Illinois on the interpolant for event i in [a, b], fa on the pre-crossing side;
     returns the right end of the final bracket."""
@@ -569,8 +579,7 @@ def simulate(p, ctrl, gains, y0, t_end, rtol, atol, max_step, grid, out, out_mod
                     i_ev = i
         if i_ev < 0:
             while n_out < n_grid and grid[n_out] <= t_new:
-                dense_eval(r, t0, h, grid[n_out], ye)
-                out[n_out, :] = ye
+                dense_to_row(r, t0, h, grid[n_out], out, n_out)
                 out_mode[n_out] = mode
                 n_out += 1
             t = t_new
@@ -582,8 +591,7 @@ def simulate(p, ctrl, gains, y0, t_end, rtol, atol, max_step, grid, out, out_mod
 
         # Event at t_ev: outputs up to it, then the jump.
         while n_out < n_grid and grid[n_out] <= t_ev:
-            dense_eval(r, t0, h, grid[n_out], ye)
-            out[n_out, :] = ye
+            dense_to_row(r, t0, h, grid[n_out], out, n_out)
             out_mode[n_out] = mode
             n_out += 1
         dense_eval(r, t0, h, t_ev, y)
@@ -807,7 +815,6 @@ def warm_up() -> None:
 
 
 if __name__ == "__main__":
-    import sys
 
     ctrl_name = sys.argv[1] if len(sys.argv) > 1 else "open_loop"
     t_c = time.perf_counter()

@@ -25,15 +25,16 @@ Outputs are the dense output (``dense_output=True``) sampled on the 1 ms grid.
 from __future__ import annotations
 
 import math
+import os
+import sys
 import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-try:
-    from . import model_numpy as mn
-except ImportError:  # run as a script from benches/peers
-    import model_numpy as mn
+# The peers are top-level modules of benches/peers (one import name, so numba's cache holds).
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import model_numpy as mn  # noqa: E402
 
 METHODS = ("RK45", "DOP853", "LSODA")
 
@@ -226,7 +227,6 @@ def run_scipy(method: str, t_end: float = 30.0, rtol: float = 1e-6, atol: float 
 
 
 if __name__ == "__main__":
-    import sys
 
     meth = sys.argv[1] if len(sys.argv) > 1 else "RK45"
     ctrl = sys.argv[2] if len(sys.argv) > 2 else "open_loop"
