@@ -133,9 +133,12 @@ impl Drillstring {
         }
     }
 
-    /// The contact the right-hand side uses in the current mode.
+    /// The contact the right-hand side uses in the current mode. A wrapper system with more
+    /// states (e.g. an observer that computes its own V_c) reuses the hybrid logic by calling
+    /// [`System::events`] / [`System::jump`] of this system on the first 11 components and
+    /// `accelerations(&self.model, t, y, v_c, self.contact())` for the right-hand side.
     #[inline]
-    fn contact(&self) -> WallContact {
+    pub fn contact(&self) -> WallContact {
         match self.model.options.wall_model {
             WallModel::Compliant { k_w, c_w, v_eps } => WallContact::Compliant { k_w, c_w, v_eps },
             _ => self.wall,
@@ -283,14 +286,16 @@ impl System<11> for Drillstring {
         g[EV_LEAVE] = 1.0;
         g[EV_SLIP] = -1.0;
         g[EV_STICK] = 1.0;
+        // The wall forces do not depend on V_c (it only enters Eq. 5), so the event functions
+        // do not evaluate the controller.
         match self.wall {
             WallContact::Rolling => {
-                let f = accelerations(m, t, y, self.voltage(t, y), self.wall);
+                let f = accelerations(m, t, y, 0.0, self.wall);
                 g[EV_LEAVE] = f.f_r;
                 g[EV_SLIP] = f.f_theta.abs() - p.mu_w * f.f_r;
             }
             WallContact::Sliding { direction } => {
-                let f = accelerations(m, t, y, self.voltage(t, y), self.wall);
+                let f = accelerations(m, t, y, 0.0, self.wall);
                 g[EV_LEAVE] = f.f_r;
                 g[EV_STICK] =
                     direction * wall::slip_velocity(m, y) - m.options.contact.stick_velocity;
