@@ -1,11 +1,266 @@
 //! PyO3 bindings of `drillcore`: conversions, error mapping and GIL release only.
-//! Every function here converts Python data to Rust, calls the pure core, and converts back.
+//!
+//! Python hands over a flat configuration dict (`drillstring.config.Config.to_core_dict`), never
+//! callbacks; the integration runs with the GIL released. Bad configurations raise
+//! `drillstring.errors.ConfigError` (a `ValueError`) or `ConfigTypeError` (also a `TypeError`)
+//! naming the key; an integration failure is returned as data (`failure`) with its time and
+//! cause, together with the outputs computed up to it.
 
+mod config;
+
+use drillcore::model::{self, ContactMode, ModelEvent, Simulation};
+use numpy::{
+    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
+};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use config::{core_config, to_py_err};
+
+fn mode_name(m: ContactMode) -> &'static str {
+    match m {
+        ContactMode::Free => "free",
+        ContactMode::Rolling => "rolling",
+        ContactMode::Sliding => "sliding",
+        ContactMode::Compliant => "compliant",
+    }
+}
+
+/// Runs one simulation; returns a dict of numpy arrays and plain values (see `_drillcore.pyi`).
+#[pyfunction]
+fn simulate<'py>(py: Python<'py>, config: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
+    let (params, opts) = core_config(config)?;
+    let sim = py
+        .detach(|| model::simulate(&params, &opts))
+        .map_err(|e| to_py_err(py, &e))?;
+    simulation_to_dict(py, &sim)
+}
+
+fn simulation_to_dict<'py>(py: Python<'py>, sim: &Simulation) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("t", PyArray1::from_slice(py, &sim.t))?;
+    let flat: Vec<f64> = sim.states.iter().flatten().copied().collect();
+    let states = PyArray1::from_vec(py, flat).reshape([sim.states.len(), 11])?;
+    out.set_item("states", states)?;
+    out.set_item("state_names", PyList::new(py, model::PUBLIC_NAMES)?)?;
+
+    let g = &sim.signals;
+    let signals = PyDict::new(py);
+    for (name, v) in [
+        ("wob", &g.wob),
+        ("tob", &g.tob),
+        ("top_torque", &g.top_torque),
+        ("v_c", &g.v_c),
+        ("current", &g.current),
+        ("bit_speed", &g.bit_speed),
+        ("table_speed", &g.table_speed),
+        ("lateral_r", &g.lateral_r),
+        ("wall_force", &g.wall_force),
+    ] {
+        signals.set_item(name, PyArray1::from_slice(py, v))?;
+    }
+    signals.set_item("contact_mode", PyArray1::from_slice(py, &g.contact_mode))?;
+    out.set_item("signals", signals)?;
+
+    out.set_item("events", events_to_dict(py, &sim.events)?)?;
+
+    let s = &sim.stats;
+    let stats = PyDict::new(py);
+    stats.set_item("n_rhs", s.n_rhs)?;
+    stats.set_item("n_accepted", s.n_accepted)?;
+    stats.set_item("n_rejected", s.n_rejected)?;
+    stats.set_item("n_events", s.n_events)?;
+    stats.set_item("stiff", s.stiff)?;
+    stats.set_item("frictionless_fallbacks", sim.frictionless_fallbacks)?;
+    out.set_item("stats", stats)?;
+
+    let m = &sim.summary;
+    let summary = PyDict::new(py);
+    for (name, v) in [
+        ("peak_bit_speed", m.peak_bit_speed),
+        ("min_bit_speed", m.min_bit_speed),
+        ("stick_fraction", m.stick_fraction),
+        ("off_bottom_fraction", m.off_bottom_fraction),
+        ("peak_lateral", m.peak_lateral),
+        ("rms_top_torque", m.rms_top_torque),
+        ("peak_top_torque", m.peak_top_torque),
+        ("mean_wob_last_half", m.mean_wob_last_half),
+        ("mean_bit_speed_last_half", m.mean_bit_speed_last_half),
+        ("max_table_speed_deviation", m.max_table_speed_deviation),
+        ("wall_contact_fraction", m.wall_contact_fraction),
+    ] {
+        summary.set_item(name, v)?;
+    }
+    summary.set_item("n_impacts", m.n_impacts)?;
+    summary.set_item("n_lift_offs", m.n_lift_offs)?;
+    out.set_item("summary", summary)?;
+    out.set_item("f_bar", sim.f_bar)?;
+
+    match &sim.failure {
+        None => out.set_item("failure", py.None())?,
+        Some(e) => {
+            let f = PyDict::new(py);
+            f.set_item("kind", config::failure_kind(e))?;
+            f.set_item("t", e.time())?;
+            f.set_item("message", e.to_string())?;
+            out.set_item("failure", f)?;
+        }
+    }
+    Ok(out)
+}
+
+fn events_to_dict<'py>(py: Python<'py>, events: &[ModelEvent]) -> PyResult<Bound<'py, PyDict>> {
+    let n = events.len();
+    let mut kind = Vec::with_capacity(n);
+    let mut t = Vec::with_capacity(n);
+    let mut approach = vec![f64::NAN; n];
+    let mut p_r = vec![f64::NAN; n];
+    let mut p_theta = vec![f64::NAN; n];
+    let mut rolling: Vec<Option<bool>> = vec![None; n];
+    let mut from: Vec<Option<&str>> = vec![None; n];
+    let mut to: Vec<Option<&str>> = vec![None; n];
+    for (i, e) in events.iter().enumerate() {
+        t.push(e.t());
+        kind.push(match *e {
+            ModelEvent::Impact {
+                approach_velocity,
+                p_r: pr,
+                p_theta: pt,
+                rolling: rl,
+                ..
+            } => {
+                approach[i] = approach_velocity;
+                p_r[i] = pr;
+                p_theta[i] = pt;
+                rolling[i] = Some(rl);
+                "impact"
+            }
+            ModelEvent::LiftOff { .. } => "lift_off",
+            ModelEvent::TouchDown { .. } => "touch_down",
+            ModelEvent::ContactMode { from: a, to: b, .. } => {
+                from[i] = Some(mode_name(a));
+                to[i] = Some(mode_name(b));
+                "contact_mode"
+            }
+        });
+    }
+    let d = PyDict::new(py);
+    d.set_item("kind", PyList::new(py, kind)?)?;
+    d.set_item("t", PyArray1::from_vec(py, t))?;
+    d.set_item("approach_velocity", PyArray1::from_vec(py, approach))?;
+    d.set_item("p_r", PyArray1::from_vec(py, p_r))?;
+    d.set_item("p_theta", PyArray1::from_vec(py, p_theta))?;
+    d.set_item("rolling", PyList::new(py, rolling)?)?;
+    d.set_item("from", PyList::new(py, from)?)?;
+    d.set_item("to", PyList::new(py, to)?)?;
+    Ok(d)
+}
+
+/// The model's derivative at one `(t, state)` (public order, free flight).
+#[pyfunction]
+fn derivative<'py>(
+    py: Python<'py>,
+    config: &Bound<'py, PyDict>,
+    t: f64,
+    state: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (params, opts) = core_config(config)?;
+    let model = model::Model::new(params, opts).map_err(|e| to_py_err(py, &e))?;
+    let s: [f64; 11] = state.as_slice()?.try_into().map_err(|_| {
+        PyValueError::new_err(format!(
+            "state: expected (11,) but found ({},)",
+            state.len()
+        ))
+    })?;
+    Ok(PyArray1::from_slice(
+        py,
+        &model::simulate::derivative_with(&model, t, &s),
+    ))
+}
+
+/// The model's derivative at many `(t_i, state_i)`: `t` of shape `(n,)`, `states` `(n, 11)`.
+#[pyfunction]
+fn derivatives<'py>(
+    py: Python<'py>,
+    config: &Bound<'py, PyDict>,
+    t: PyReadonlyArray1<'py, f64>,
+    states: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (params, opts) = core_config(config)?;
+    let model = model::Model::new(params, opts).map_err(|e| to_py_err(py, &e))?;
+    let t = t.as_array();
+    let states = states.as_array();
+    if states.ncols() != 11 || states.nrows() != t.len() {
+        return Err(PyValueError::new_err(format!(
+            "states: expected ({}, 11) but found {:?}",
+            t.len(),
+            states.shape()
+        )));
+    }
+    let mut out = Vec::with_capacity(11 * t.len());
+    for (ti, row) in t.iter().zip(states.rows()) {
+        let s: [f64; 11] = std::array::from_fn(|j| row[j]);
+        out.extend_from_slice(&model::simulate::derivative_with(&model, *ti, &s));
+    }
+    PyArray1::from_vec(py, out).reshape([t.len(), 11])
+}
+
+/// The initial state (public order) and F̄ of Eq. 8 for a configuration.
+#[pyfunction]
+fn initial_state<'py>(
+    py: Python<'py>,
+    config: &Bound<'py, PyDict>,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
+    let (params, opts) = core_config(config)?;
+    let model = model::Model::new(params, opts).map_err(|e| to_py_err(py, &e))?;
+    let y = model::to_public(&model.initial_state());
+    Ok((PyArray1::from_slice(py, &y), model.f_bar))
+}
+
+/// Appendix A quantities and the critical frequencies of Section 4, SI units.
+#[pyfunction]
+fn derived<'py>(py: Python<'py>, config: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
+    let (params, _) = core_config(config)?;
+    let d = params.derived();
+    let c = d.critical_frequencies(&params);
+    let out = PyDict::new(py);
+    for (name, v) in [
+        ("I_A", d.i_a),
+        ("I_p", d.i_p),
+        ("G", d.shear_modulus),
+        ("J", d.j),
+        ("m", d.m),
+        ("m_f", d.m_f),
+        ("k_0", d.k_0),
+        ("k_T", d.k_t),
+        ("c_h", d.c_h),
+        ("c_v", d.c_v),
+        ("m_a", d.m_a),
+        ("k_a", d.k_a),
+        ("clearance", d.clearance),
+        ("R", d.r_collar),
+        ("r_h", d.r_h),
+        ("rop", d.rop),
+        ("delta_c", d.delta_c),
+        ("omega_axial", c.axial),
+        ("omega_torsional", c.torsional),
+        ("omega_whirl", c.whirl),
+        ("omega_axial_in_contact", c.axial_in_contact),
+    ] {
+        out.set_item(name, v)?;
+    }
+    Ok(out)
+}
 
 /// The `drillstring._drillcore` extension module.
 #[pymodule]
 fn _drillcore(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(derivative, m)?)?;
+    m.add_function(wrap_pyfunction!(derivatives, m)?)?;
+    m.add_function(wrap_pyfunction!(initial_state, m)?)?;
+    m.add_function(wrap_pyfunction!(derived, m)?)?;
     Ok(())
 }

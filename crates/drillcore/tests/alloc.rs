@@ -52,15 +52,29 @@ impl System<2> for Watched {
 fn allocations_for(t_end: f64) -> (usize, usize) {
     let opts = Options::new(1e-8, 1e-10);
     let before = ALLOCATIONS.load(Ordering::Relaxed);
-    let out = solve(&mut Watched, 0.0, Vector2::new(1.0, 0.0), t_end, &[], &opts, &mut |_, _, _| {})
-        .unwrap();
-    (ALLOCATIONS.load(Ordering::Relaxed) - before, out.stats.n_accepted)
+    let out = solve(
+        &mut Watched,
+        0.0,
+        Vector2::new(1.0, 0.0),
+        t_end,
+        &[],
+        &opts,
+        &mut |_, _, _| {},
+    )
+    .unwrap();
+    (
+        ALLOCATIONS.load(Ordering::Relaxed) - before,
+        out.stats.n_accepted,
+    )
 }
 
 #[test]
 fn stepping_allocates_nothing() {
     let (short, short_steps) = allocations_for(10.0);
     let (long, long_steps) = allocations_for(1000.0);
-    assert!(long_steps > 50 * short_steps, "{short_steps} vs {long_steps} steps");
+    assert!(
+        long_steps > 50 * short_steps,
+        "{short_steps} vs {long_steps} steps"
+    );
     assert_eq!(short, long, "allocations grow with the number of steps");
 }

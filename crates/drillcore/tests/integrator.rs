@@ -513,7 +513,10 @@ fn after_a_mode_change_the_step_size_is_not_stale() {
         out.stats.n_rejected
     );
     assert!(out.stats.n_rejected <= 2, "{:?}", out.stats);
-    eprintln!("rejected after the jump: carried step {rejected_carried}, re-chosen {}", out.stats.n_rejected);
+    eprintln!(
+        "rejected after the jump: carried step {rejected_carried}, re-chosen {}",
+        out.stats.n_rejected
+    );
 }
 
 #[test]

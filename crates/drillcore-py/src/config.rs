@@ -1,0 +1,319 @@
+//! The flat configuration dict of `Config.to_core_dict()` → `(Params, ModelOptions)`, and the
+//! mapping of core errors to the package's Python exceptions.
+
+use drillcore::integrate::SolveError;
+use drillcore::model::{Controller, ModelError, ModelOptions, Params, TobModel, WallModel};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString};
+
+/// Keys other than `params.*` that the core reads, with the name of the Python config field.
+const KEYS: &[&str] = &[
+    "controller.kind",
+    "controller.k1",
+    "controller.k2",
+    "controller.k3",
+    "controller.k4",
+    "controller.k5",
+    "controller.kp",
+    "controller.ki",
+    "controller.kt",
+    "wall.model",
+    "wall.k_w",
+    "wall.c_w",
+    "wall.v_eps",
+    "wall.rest_threshold",
+    "solver.rtol",
+    "solver.atol",
+    "solver.max_step",
+    "solver.event_samples",
+    "solver.max_steps",
+    "run.t_end",
+    "run.dt",
+    "run.r0",
+    "model.tob_model",
+    "model.elastic_moment",
+    "model.bit_contact",
+];
+
+/// Builds a `drillstring.errors` exception (`ConfigError` or `ConfigTypeError`).
+fn config_error(
+    py: Python<'_>,
+    class: &str,
+    message: String,
+    field: &str,
+    value: Option<f64>,
+    allowed: &str,
+) -> PyErr {
+    let build = || -> PyResult<PyErr> {
+        let cls = py.import("drillstring.errors")?.getattr(class)?;
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("field", field)?;
+        kwargs.set_item("value", value)?;
+        kwargs.set_item("allowed", allowed)?;
+        Ok(PyErr::from_value(
+            cls.call((message.clone(),), Some(&kwargs))?,
+        ))
+    };
+    build().unwrap_or_else(|_| PyValueError::new_err(message))
+}
+
+/// The Python configuration name of a core option field.
+fn option_key(field: &str) -> String {
+    match field {
+        "t_end" => "run.t_end".into(),
+        "output_dt" => "run.dt".into(),
+        "initial.r" => "run.r0".into(),
+        "rtol" | "atol" | "max_step" | "event_samples" | "max_steps" => format!("solver.{field}"),
+        "contact.sticking_velocity" => "wall.rest_threshold".into(),
+        f if f.starts_with("wall_model.") => f.replacen("wall_model.", "wall.", 1),
+        f if f.starts_with("controller.") => f.into(),
+        f => format!("model.{f}"),
+    }
+}
+
+/// Maps a core error to the package's exception: bad parameters and options are
+/// `ConfigError` (a `ValueError`) naming the configuration key; integration failures are
+/// `RuntimeError`s carrying the time.
+pub fn to_py_err(py: Python<'_>, e: &ModelError) -> PyErr {
+    match *e {
+        ModelError::InvalidParameter {
+            field,
+            value,
+            allowed,
+        } => {
+            let key = format!("params.{field}");
+            config_error(
+                py,
+                "ConfigError",
+                format!("{key} = {value} is out of range: must be {allowed}"),
+                &key,
+                Some(value),
+                allowed,
+            )
+        }
+        ModelError::InvalidOption {
+            field,
+            value,
+            allowed,
+        } => {
+            let key = option_key(field);
+            config_error(
+                py,
+                "ConfigError",
+                format!("{key} = {value} is out of range: must be {allowed}"),
+                &key,
+                Some(value),
+                allowed,
+            )
+        }
+        ModelError::Solve(ref s) => pyo3::exceptions::PyRuntimeError::new_err(s.to_string()),
+    }
+}
+
+/// A short machine-readable name of an integration failure.
+pub fn failure_kind(e: &ModelError) -> &'static str {
+    match e {
+        ModelError::Solve(SolveError::StepSizeTooSmall { .. }) => "step_size_too_small",
+        ModelError::Solve(SolveError::TooManySteps { .. }) => "too_many_steps",
+        ModelError::Solve(SolveError::EventAccumulation { .. }) => "event_accumulation",
+        ModelError::Solve(SolveError::NonFinite { .. }) => "non_finite",
+        ModelError::Solve(_) => "invalid_input",
+        ModelError::InvalidParameter { .. } | ModelError::InvalidOption { .. } => "invalid_config",
+    }
+}
+
+/// Reads the configuration dict. Missing keys take their defaults (Table 1, `ModelOptions`).
+pub fn core_config(d: &Bound<'_, PyDict>) -> PyResult<(Params, ModelOptions)> {
+    let py = d.py();
+    let mut p = Params::table1();
+    let mut o = ModelOptions::default();
+    let names: Vec<&str> = p.fields().iter().map(|(n, _)| *n).collect();
+    for key in d.keys() {
+        let key: String = key.extract().map_err(|_| {
+            config_error(
+                py,
+                "ConfigTypeError",
+                "configuration keys must be strings".into(),
+                "",
+                None,
+                "str",
+            )
+        })?;
+        let known = KEYS.contains(&key.as_str())
+            || key
+                .strip_prefix("params.")
+                .is_some_and(|n| names.contains(&n));
+        if !known {
+            let allowed = "params.<Table 1 field> or one of ".to_string() + &KEYS.join(", ");
+            return Err(config_error(
+                py,
+                "ConfigError",
+                format!("unknown configuration key {key:?}; allowed: {allowed}"),
+                &key,
+                None,
+                &allowed,
+            ));
+        }
+    }
+    let num = |key: &str| -> PyResult<Option<f64>> {
+        match d.get_item(key)? {
+            None => Ok(None),
+            Some(v) => v.extract::<f64>().map(Some).map_err(|_| {
+                config_error(
+                    py,
+                    "ConfigTypeError",
+                    format!(
+                        "{key} must be a number, found {}",
+                        v.get_type()
+                            .name()
+                            .map(|n| n.to_string())
+                            .unwrap_or_default()
+                    ),
+                    key,
+                    None,
+                    "a real number",
+                )
+            }),
+        }
+    };
+    let text = |key: &str| -> PyResult<Option<String>> {
+        match d.get_item(key)? {
+            None => Ok(None),
+            Some(v) => match v.cast::<PyString>() {
+                Ok(s) => Ok(Some(s.to_string())),
+                Err(_) => Err(config_error(
+                    py,
+                    "ConfigTypeError",
+                    format!("{key} must be a string"),
+                    key,
+                    None,
+                    "a string",
+                )),
+            },
+        }
+    };
+    let count = |key: &str, v: f64| -> PyResult<usize> {
+        if v.is_finite() && v >= 0.0 && v.fract() == 0.0 && v <= 1e15 {
+            Ok(v as usize)
+        } else {
+            Err(config_error(
+                py,
+                "ConfigError",
+                format!("{key} = {v} must be a non-negative integer"),
+                key,
+                Some(v),
+                "integer >= 0",
+            ))
+        }
+    };
+
+    for (name, slot) in p.fields_mut() {
+        if let Some(v) = num(&format!("params.{name}"))? {
+            *slot = v;
+        }
+    }
+
+    let gain = |k: &str| -> PyResult<f64> { Ok(num(&format!("controller.{k}"))?.unwrap_or(0.0)) };
+    if let Some(kind) = text("controller.kind")? {
+        o.controller = match kind.as_str() {
+            "open_loop" => Controller::OpenLoop,
+            "lqr" => Controller::StateFeedback {
+                k: [
+                    gain("k1")?,
+                    gain("k2")?,
+                    gain("k3")?,
+                    gain("k4")?,
+                    gain("k5")?,
+                ],
+            },
+            "pi" => Controller::Pi {
+                kp: gain("kp")?,
+                ki: gain("ki")?,
+            },
+            "torque_feedback" => Controller::TorqueFeedback {
+                kp: gain("kp")?,
+                ki: gain("ki")?,
+                kt: gain("kt")?,
+            },
+            other => {
+                let allowed = "open_loop, lqr, pi, torque_feedback";
+                return Err(config_error(py, "ConfigError", format!("controller.kind = {other:?} is not supported by the core; allowed: {allowed}"), "controller.kind", None, allowed));
+            }
+        };
+    }
+
+    if let Some(model) = text("wall.model")? {
+        o.wall_model = match model.as_str() {
+            "impact" => WallModel::Impact,
+            "compliant" => WallModel::Compliant {
+                k_w: num("wall.k_w")?.unwrap_or(1e8),
+                c_w: num("wall.c_w")?.unwrap_or(0.0),
+                v_eps: num("wall.v_eps")?.unwrap_or(1e-3),
+            },
+            "none" => WallModel::None,
+            other => {
+                let allowed = "impact, compliant, none";
+                return Err(config_error(
+                    py,
+                    "ConfigError",
+                    format!("wall.model = {other:?}; allowed: {allowed}"),
+                    "wall.model",
+                    None,
+                    allowed,
+                ));
+            }
+        };
+    }
+    if let Some(v) = num("wall.rest_threshold")? {
+        o.contact.sticking_velocity = v;
+    }
+    if let Some(v) = num("solver.rtol")? {
+        o.rtol = v;
+    }
+    if let Some(v) = num("solver.atol")? {
+        o.atol = v;
+    }
+    if let Some(v) = num("solver.max_step")? {
+        o.max_step = v;
+    }
+    if let Some(v) = num("solver.event_samples")? {
+        o.event_samples = count("solver.event_samples", v)?;
+    }
+    if let Some(v) = num("solver.max_steps")? {
+        o.max_steps = count("solver.max_steps", v)?.max(1);
+    }
+    if let Some(v) = num("run.t_end")? {
+        o.t_end = v;
+    }
+    if let Some(v) = num("run.dt")? {
+        o.output_dt = v;
+    }
+    if let Some(v) = num("run.r0")? {
+        o.initial.r = v;
+    }
+    if let Some(tob) = text("model.tob_model")? {
+        o.tob_model = match tob.as_str() {
+            "radius_scaled" => TobModel::RadiusScaled,
+            "literal" => TobModel::Literal,
+            other => {
+                let allowed = "radius_scaled, literal";
+                return Err(config_error(
+                    py,
+                    "ConfigError",
+                    format!("model.tob_model = {other:?}; allowed: {allowed}"),
+                    "model.tob_model",
+                    None,
+                    allowed,
+                ));
+            }
+        };
+    }
+    if let Some(v) = num("model.elastic_moment")? {
+        o.elastic_moment = v != 0.0;
+    }
+    if let Some(v) = num("model.bit_contact")? {
+        o.bit_contact = v != 0.0;
+    }
+    Ok((p, o))
+}
