@@ -53,15 +53,34 @@ METRICS = ("peak_bit_speed", "min_bit_speed", "off_bottom_fraction", "n_lift_off
 # --- the project -----------------------------------------------------------------------------
 
 
-def project_available() -> tuple[bool, str]:
-    """Whether ``drillstring.simulate`` exists (the installed wheel with its Python API)."""
+def _project_entry():
+    """``(callable taking a Config, description)`` for the project, or ``(None, why)``.
+
+    Prefers the public API ``drillstring.simulate(config)``; falls back to the binding
+    ``drillstring._drillcore.simulate(config.to_core_dict())`` while the API is not written.
+    """
     try:
         import drillstring
+        from drillstring import config as _cfg  # noqa: F401
     except ImportError as exc:
-        return False, f"drillstring not importable ({exc})"
-    if not hasattr(drillstring, "simulate"):
-        return False, "drillstring.simulate does not exist yet"
-    return True, f"drillstring from {os.path.dirname(drillstring.__file__)}"
+        return None, f"drillstring not importable ({exc})"
+    where = os.path.dirname(drillstring.__file__)
+    if hasattr(drillstring, "simulate"):
+        return drillstring.simulate, f"drillstring.simulate from {where}"
+    try:
+        from drillstring import _drillcore
+    except ImportError as exc:
+        return None, f"neither drillstring.simulate nor the extension ({exc})"
+    if not hasattr(_drillcore, "simulate"):
+        return None, "drillstring._drillcore has no simulate yet"
+    return (lambda c: _drillcore.simulate(c.to_core_dict()),
+            f"drillstring._drillcore.simulate (binding; no drillstring.simulate yet) from {where}")
+
+
+def project_available() -> tuple[bool, str]:
+    """Whether the project can be run, and how."""
+    entry, why = _project_entry()
+    return entry is not None, why
 
 
 def _get(obj, name):
@@ -74,14 +93,18 @@ def run_project(controller: str, t_end: float, rtol: float, atol: float, max_ste
                 dt: float, **overrides: float) -> dict:
     """ADAPTER -- the project through its Python API, returning the peers' fields.
 
-    Written against the expected API (``drillstring.simulate(config)`` with a result carrying
-    ``.stats`` (n_rhs, n_accepted, n_rejected, n_events) and ``.summary`` (the Rust ``Summary``
-    fields)); finish/adjust it when the API lands. The timed region is the ``simulate`` call
-    plus the configuration, as the peers' timings include their setup.
+    Written against the expected API: ``drillstring.simulate(config)`` returning a result with
+    ``.stats`` (``n_rhs``, ``n_accepted``, ``n_rejected``, ``n_events``) and ``.summary`` (the
+    Rust ``Summary`` fields), as attributes or dict keys; until it exists, the binding
+    ``_drillcore.simulate(config.to_core_dict())`` (a dict with the same ``stats`` and
+    ``summary``). Adjust here if the API differs. The timed region is the configuration plus
+    the call, as the peers' timings include their setup and outputs.
     """
-    import drillstring
     from drillstring import config as cfg
 
+    sim, _ = _project_entry()
+    if sim is None:
+        raise RuntimeError("the project is not available (see project_available())")
     start = time.perf_counter()
     c = cfg.Config.paper("open_loop" if controller == "open_loop" else "lqr")
     c = dataclasses.replace(
@@ -90,10 +113,13 @@ def run_project(controller: str, t_end: float, rtol: float, atol: float, max_ste
         solver=dataclasses.replace(c.solver, rtol=rtol, atol=atol, max_step=max_step),
         run=dataclasses.replace(c.run, t_end=t_end, dt=dt),
     )
-    res = drillstring.simulate(c)
+    res = sim(c)
     wall = time.perf_counter() - start
-    stats = res.stats
-    summ = res.summary
+    failure = _get(res, "failure")
+    if failure:
+        raise RuntimeError(f"project run failed: {failure}")
+    stats = _get(res, "stats")
+    summ = _get(res, "summary")
     summary = {k: _get(summ, k) for k in METRICS}
     return {
         "impl": "project",
@@ -159,6 +185,7 @@ def measure(case: str, run: dict, rounds: int, fast_repeats: int, log) -> dict:
         res = dict(last[name])
         res.pop("t", None)
         res.pop("states", None)
+        res.pop("event_log", None)
         res["median"] = statistics.median(times[name])
         res["min"] = min(times[name])
         res["n_runs"] = len(times[name])

@@ -159,6 +159,7 @@ def run_scipy(method: str, t_end: float = 30.0, rtol: float = 1e-6, atol: float 
     bit_on = y[mn.AX] - m.surface(y[mn.PHI]) > 0.0
     n_rhs = n_acc = n_jac = n_seg = n_events = n_lift_offs = 0
     n_outputs = 0
+    log = []  # (t, event name)
     while True:
         evs, names = _events(m, hyb.mode, hyb.direction, bit_on)
         sol = solve_ivp(mn.make_rhs(m, hyb.mode, hyb.direction), (t0, t_end), y, method=method,
@@ -183,6 +184,7 @@ def run_scipy(method: str, t_end: float = 30.0, rtol: float = 1e-6, atol: float 
         t0 = t1
         n_events += 1
         name = names[i]
+        log.append((t0, name))
         if name == "bit":
             if bit_on:
                 n_lift_offs += 1
@@ -221,6 +223,7 @@ def run_scipy(method: str, t_end: float = 30.0, rtol: float = 1e-6, atol: float 
         "n_events": int(n_events),
         "n_segments": int(n_seg),
         "summary": summary,
+        "event_log": log,
         "t": grid,
         "states": states,
     }
@@ -232,7 +235,7 @@ if __name__ == "__main__":
     ctrl = sys.argv[2] if len(sys.argv) > 2 else "open_loop"
     res = run_scipy(meth, controller=ctrl)
     for key, value in res.items():
-        if key not in ("t", "states", "summary"):
+        if key not in ("t", "states", "summary", "event_log"):
             print(f"{key:12s} {value}")
     for key, value in res["summary"].items():
         print(f"  {key:28s} {value:.6g}")
