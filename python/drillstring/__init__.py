@@ -1,3 +1,53 @@
-"""drillstring: coupled axial, lateral and torsional drillstring vibrations with active control."""
+"""drillstring: coupled axial, lateral and torsional drillstring vibrations with active control.
 
-__all__ = []
+A fast simulator of the lumped model of "Fully coupled vibrations of actively controlled
+drillstrings" (bit bounce, stick–slip, collar/wall impacts, a DC rotary drive and LQR
+control), integrated in Rust. SI units throughout.
+
+>>> import drillstring as ds
+>>> res = ds.simulate(ds.Config.paper("lqr"))        # doctest: +SKIP
+>>> res.summary["n_lift_offs"], res["bit_speed"].max()  # doctest: +SKIP
+"""
+
+from importlib import import_module
+from typing import Any
+
+from .config import Config, load, loads, preset
+from .errors import ConfigError, ConfigTypeError, IntegrationError
+from .params import Derived, Params
+
+__all__ = [
+    "Config",
+    "ConfigError",
+    "ConfigTypeError",
+    "Derived",
+    "IntegrationError",
+    "Params",
+    "Result",
+    "__version__",
+    "derivative",
+    "derived",
+    "initial_state",
+    "load",
+    "loads",
+    "preset",
+    "simulate",
+]
+
+# Names served by the compiled core; imported on first use so that the pure-Python modules
+# (configuration, LQR and observer design) work without the extension.
+_LAZY = {
+    "simulate": "simulation",
+    "derived": "simulation",
+    "derivative": "simulation",
+    "initial_state": "simulation",
+    "Result": "result",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name == "__version__":
+        return import_module("._drillcore", __name__).__version__
+    if name in _LAZY:
+        return getattr(import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module 'drillstring' has no attribute {name!r}")

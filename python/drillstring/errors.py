@@ -6,7 +6,7 @@ expect, so ``except ValueError`` keeps working for code that does not know this 
 
 from __future__ import annotations
 
-__all__ = ["ConfigError", "ConfigTypeError"]
+__all__ = ["ConfigError", "ConfigTypeError", "IntegrationError"]
 
 
 class ConfigError(ValueError):
@@ -54,3 +54,23 @@ class ConfigTypeError(ConfigError, TypeError):
     It is both a :class:`ConfigError` (so one ``except ConfigError`` catches every bad
     configuration) and a :class:`TypeError`.
     """
+
+
+class IntegrationError(RuntimeError):
+    """An integration did not reach its end time (step size underflow, too many steps, an
+    event storm, a non-finite state).
+
+    Parameters
+    ----------
+    message : str
+        The core's description, which names the time and the cause.
+    t : float, optional
+        Time of the failure, s.
+    kind : str, optional
+        ``step_size_too_small``, ``too_many_steps``, ``event_accumulation`` or ``non_finite``.
+    """
+
+    def __init__(self, message: str, *, t: float | None = None, kind: str | None = None) -> None:
+        super().__init__(message)
+        self.t = t
+        self.kind = kind

@@ -1,0 +1,203 @@
+"""The result of one simulation: time series, event log, statistics and summary, with units,
+saved to and loaded from Parquet.
+
+The time series are the states in the public order of the core (``r, r_dot, theta, theta_dot,
+phi, phi_dot, phi_rt, phi_rt_dot, current, x, x_dot``) and the derived signals, all on the
+output grid of the run. Everything is SI.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .config import Config, loads
+
+__all__ = ["STATE_NAMES", "UNITS", "Result"]
+
+STATE_NAMES = (
+    "r", "r_dot", "theta", "theta_dot", "phi", "phi_dot",
+    "phi_rt", "phi_rt_dot", "current", "x", "x_dot",
+)  # fmt: skip
+
+#: Unit of every state and signal.
+UNITS = {
+    "t": "s",
+    "r": "m",
+    "r_dot": "m/s",
+    "theta": "rad",
+    "theta_dot": "rad/s",
+    "phi": "rad",
+    "phi_dot": "rad/s",
+    "phi_rt": "rad",
+    "phi_rt_dot": "rad/s",
+    "current": "A",
+    "x": "m",
+    "x_dot": "m/s",
+    "wob": "N",
+    "tob": "N m",
+    "top_torque": "N m",
+    "v_c": "V",
+    "bit_speed": "rad/s",
+    "table_speed": "rad/s",
+    "lateral_r": "m",
+    "wall_force": "N",
+    "contact_mode": "0 free, 1 rolling, 2 sliding, 3 compliant",
+    "bit_speed_estimate": "rad/s",
+}
+
+_EVENT_COLUMNS = ("kind", "t", "approach_velocity", "p_r", "p_theta", "rolling", "from", "to")
+_EVENT_FLOATS = ("t", "approach_velocity", "p_r", "p_theta")
+_META_KEY = b"drillstring"
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """One simulation's outputs.
+
+    Attributes
+    ----------
+    config : Config
+        The configuration that produced it.
+    t : ndarray, shape (n,)
+        Output times, s.
+    states : ndarray, shape (n, 11)
+        States in the public order :data:`STATE_NAMES`.
+    signals : dict[str, ndarray]
+        Derived signals on the same grid (units in :data:`UNITS`).
+    events : pandas.DataFrame
+        Event log: ``kind`` (impact, lift_off, touch_down, contact_mode), ``t`` and, for
+        impacts, ``approach_velocity`` (m/s), ``p_r``, ``p_theta`` (N s), ``rolling``; for mode
+        changes ``from``, ``to``.
+    stats : dict
+        Integrator counters: ``n_rhs``, ``n_accepted``, ``n_rejected``, ``n_events``, ``stiff``.
+    summary : dict
+        Run metrics (see ``docs/model.md``).
+    failure : dict or None
+        ``None`` if the run reached ``t_end``; else ``kind``, ``t`` (s) and ``message``. The
+        outputs up to the failure are kept.
+    """
+
+    config: Config
+    t: np.ndarray
+    states: np.ndarray
+    signals: dict[str, np.ndarray]
+    events: pd.DataFrame
+    stats: dict[str, Any]
+    summary: dict[str, Any]
+    failure: dict[str, Any] | None
+
+    @classmethod
+    def from_core(cls, config: Config, raw: dict[str, Any]) -> Result:
+        """Wraps the dict returned by ``_drillcore.simulate``."""
+        signals = {k: np.asarray(v) for k, v in raw["signals"].items() if k != "current"}
+        events = pd.DataFrame({k: raw["events"][k] for k in _EVENT_COLUMNS})
+        return cls(
+            config=config,
+            t=np.asarray(raw["t"]),
+            states=np.asarray(raw["states"]),
+            signals=signals,
+            events=events,
+            stats=dict(raw["stats"]),
+            summary=dict(raw["summary"]),
+            failure=None if raw["failure"] is None else dict(raw["failure"]),
+        )
+
+    @property
+    def ok(self) -> bool:
+        """Whether the run reached ``t_end``."""
+        return self.failure is None
+
+    @property
+    def units(self) -> dict[str, str]:
+        """Unit of every column of :attr:`timeseries`."""
+        return {k: UNITS[k] for k in self.timeseries.columns}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """A state or signal by name (``res["bit_speed"]``, ``res["x"]``, ``res["t"]``)."""
+        if name == "t":
+            return self.t
+        if name in STATE_NAMES:
+            return self.states[:, STATE_NAMES.index(name)]
+        if name in self.signals:
+            return self.signals[name]
+        known = ", ".join(("t", *STATE_NAMES, *self.signals))
+        raise KeyError(f"no state or signal {name!r}; known: {known}")
+
+    @property
+    def timeseries(self) -> pd.DataFrame:
+        """All states and signals as columns, ``t`` first; units in ``df.attrs["units"]``."""
+        cols: dict[str, np.ndarray] = {"t": self.t}
+        cols.update({name: self.states[:, i] for i, name in enumerate(STATE_NAMES)})
+        cols.update(self.signals)
+        df = pd.DataFrame(cols)
+        df.attrs["units"] = {k: UNITS[k] for k in cols}
+        return df
+
+    def raise_for_failure(self) -> None:
+        """Raises :class:`~drillstring.errors.IntegrationError` if the run did not finish."""
+        from .errors import IntegrationError
+
+        if self.failure is not None:
+            raise IntegrationError(self.failure["message"], t=self.failure["t"], kind=self.failure["kind"])
+
+    def save(self, path: str | Path) -> None:
+        """Writes the result to one Parquet file: the time series as the table, the events,
+        statistics, summary, failure, units and configuration (TOML) in its metadata."""
+        table = pa.Table.from_pandas(self.timeseries, preserve_index=False)
+        meta = {
+            "config": self.config.dumps(),
+            "events": {k: _jsonable(self.events[k].tolist()) for k in _EVENT_COLUMNS},
+            "stats": self.stats,
+            "summary": self.summary,
+            "failure": self.failure,
+            "units": self.units,
+        }
+        table = table.replace_schema_metadata(
+            {**(table.schema.metadata or {}), _META_KEY: json.dumps(meta).encode()}
+        )
+        pq.write_table(table, str(path))
+
+    @classmethod
+    def load(cls, path: str | Path) -> Result:
+        """Reads a file written by :meth:`save`."""
+        table = pq.read_table(str(path))
+        meta = json.loads(table.schema.metadata[_META_KEY])
+        df = table.to_pandas()
+        events = pd.DataFrame({k: _from_json(k, meta["events"][k]) for k in _EVENT_COLUMNS})
+        signals = {k: df[k].to_numpy() for k in df.columns if k != "t" and k not in STATE_NAMES}
+        return cls(
+            config=loads(meta["config"]),
+            t=df["t"].to_numpy(),
+            states=df[list(STATE_NAMES)].to_numpy(),
+            signals=signals,
+            events=events,
+            stats=meta["stats"],
+            summary=meta["summary"],
+            failure=meta["failure"],
+        )
+
+    def __repr__(self) -> str:
+        status = "ok" if self.ok else f"failed at t = {self.failure['t']}: {self.failure['kind']}"
+        return (
+            f"<Result {self.config.controller.kind}, {len(self.t)} samples to "
+            f"t = {self.t[-1] if len(self.t) else 0:g} s, {len(self.events)} events, {status}>"
+        )
+
+
+def _jsonable(values: list[Any]) -> list[Any]:
+    """NaN is not JSON: store it as null."""
+    return [None if isinstance(v, float) and np.isnan(v) else v for v in values]
+
+
+def _from_json(column: str, values: list[Any]) -> list[Any] | np.ndarray:
+    if column in _EVENT_FLOATS:
+        return np.array([np.nan if v is None else v for v in values], dtype=float)
+    return values
