@@ -273,12 +273,15 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", default=",".join(DEFAULT_CASES),
                     help=f"comma-separated, of {', '.join(CASES)} (default open_loop,lqr)")
     ap.add_argument("--methods", default=",".join(SCIPY_METHODS), help="RK45,DOP853,LSODA")
+    ap.add_argument("--dt", type=float, default=SETTINGS["dt"],
+                    help="output interval, s (default 1e-3; larger isolates the integration)")
     ap.add_argument("--json", help="write the results to this file")
     args = ap.parse_args(argv)
 
     def log(msg):
         print(msg, file=sys.stderr, flush=True)
 
+    SETTINGS["dt"] = args.dt
     cases = [c for c in args.cases.split(",") if c]
     for case in cases:
         if case not in CASES:
@@ -316,7 +319,7 @@ def main(argv=None) -> int:
         print()
         print(timing_table(res))
         print()
-        print("Summary metrics (1 ms output grid):")
+        print(f"Summary metrics (output grid {SETTINGS['dt']:g} s):")
         print()
         print(agreement_table(res))
         sys.stdout.flush()
