@@ -146,7 +146,9 @@ class Result:
         from .errors import IntegrationError
 
         if self.failure is not None:
-            raise IntegrationError(self.failure["message"], t=self.failure["t"], kind=self.failure["kind"])
+            raise IntegrationError(
+                self.failure["message"], t=self.failure["t"], kind=self.failure["kind"]
+            )
 
     def save(self, path: str | Path) -> None:
         """Writes the result to one Parquet file: the time series as the table, the events,
