@@ -53,34 +53,45 @@ METRICS = ("peak_bit_speed", "min_bit_speed", "off_bottom_fraction", "n_lift_off
 # --- the project -----------------------------------------------------------------------------
 
 
-def _project_entry():
-    """``(callable taking a Config, description)`` for the project, or ``(None, why)``.
+def _project_entries() -> tuple[dict, str]:
+    """``({name: callable taking a Config}, description)`` for the project.
 
-    Prefers the public API ``drillstring.simulate(config)``; falls back to the binding
-    ``drillstring._drillcore.simulate(config.to_core_dict())`` while the API is not written.
+    ``"project"`` is the public API ``drillstring.simulate(config)`` (returns a ``Result``);
+    ``"project (binding)"`` is the extension call underneath it,
+    ``drillstring._drillcore.simulate(config.to_core_dict())`` (returns a dict), which shows
+    what the Python wrapping costs. While the API does not exist only the binding is used, as
+    ``"project"``.
     """
     try:
         import drillstring
         from drillstring import config as _cfg  # noqa: F401
     except ImportError as exc:
-        return None, f"drillstring not importable ({exc})"
+        return {}, f"drillstring not importable ({exc})"
     where = os.path.dirname(drillstring.__file__)
-    if hasattr(drillstring, "simulate"):
-        return drillstring.simulate, f"drillstring.simulate from {where}"
     try:
         from drillstring import _drillcore
     except ImportError as exc:
-        return None, f"neither drillstring.simulate nor the extension ({exc})"
+        return {}, f"the extension drillstring._drillcore is not importable ({exc})"
     if not hasattr(_drillcore, "simulate"):
-        return None, "drillstring._drillcore has no simulate yet"
-    return (lambda c: _drillcore.simulate(c.to_core_dict()),
-            f"drillstring._drillcore.simulate (binding; no drillstring.simulate yet) from {where}")
+        return {}, "drillstring._drillcore has no simulate yet"
+
+    def binding(c):
+        return _drillcore.simulate(c.to_core_dict())
+
+    try:
+        api = drillstring.simulate
+    except AttributeError:
+        return ({"project": binding},
+                f"drillstring._drillcore.simulate (binding; no drillstring.simulate yet) "
+                f"from {where}")
+    return ({"project": api, "project (binding)": binding},
+            f"drillstring.simulate and drillstring._drillcore.simulate from {where}")
 
 
 def project_available() -> tuple[bool, str]:
     """Whether the project can be run, and how."""
-    entry, why = _project_entry()
-    return entry is not None, why
+    entries, why = _project_entries()
+    return bool(entries), why
 
 
 def _get(obj, name):
@@ -90,21 +101,20 @@ def _get(obj, name):
 
 
 def run_project(controller: str, t_end: float, rtol: float, atol: float, max_step: float,
-                dt: float, **overrides: float) -> dict:
-    """ADAPTER -- the project through its Python API, returning the peers' fields.
+                dt: float, entry: str = "project", **overrides: float) -> dict:
+    """The project (``entry`` of :func:`_project_entries`), returning the peers' fields.
 
-    Written against the expected API: ``drillstring.simulate(config)`` returning a result with
-    ``.stats`` (``n_rhs``, ``n_accepted``, ``n_rejected``, ``n_events``) and ``.summary`` (the
-    Rust ``Summary`` fields), as attributes or dict keys; until it exists, the binding
-    ``_drillcore.simulate(config.to_core_dict())`` (a dict with the same ``stats`` and
-    ``summary``). Adjust here if the API differs. The timed region is the configuration plus
-    the call, as the peers' timings include their setup and outputs.
+    Checked against ``drillstring.simulate(config) -> Result`` of commit 6846666: ``.stats``
+    (``n_rhs``, ``n_accepted``, ``n_rejected``, ``n_events``) and ``.summary`` (the Rust
+    ``Summary`` fields) are dicts; attributes would work too. Adjust here if the API changes.
+    The timed region is the configuration plus the call, as the peers' timings include their
+    setup and outputs.
     """
     from drillstring import config as cfg
 
-    sim, _ = _project_entry()
+    sim = _project_entries()[0].get(entry)
     if sim is None:
-        raise RuntimeError("the project is not available (see project_available())")
+        raise RuntimeError(f"{entry} is not available (see project_available())")
     start = time.perf_counter()
     c = cfg.Config.paper("open_loop" if controller == "open_loop" else "lqr")
     c = dataclasses.replace(
@@ -122,7 +132,7 @@ def run_project(controller: str, t_end: float, rtol: float, atol: float, max_ste
     summ = _get(res, "summary")
     summary = {k: _get(summ, k) for k in METRICS}
     return {
-        "impl": "project",
+        "impl": entry,
         "controller": controller,
         "wall_time": wall,
         "n_rhs": _get(stats, "n_rhs"),
@@ -140,11 +150,15 @@ def runners(peers_only: bool, methods) -> dict:
     """name -> run(case) for every implementation."""
     out = {}
     if not peers_only:
-        def project(case):
-            _, ctrl, over = CASES[case]
-            return run_project(ctrl, **SETTINGS, **over)
+        def project_runner(entry):
+            def run(case):
+                _, ctrl, over = CASES[case]
+                return run_project(ctrl, **SETTINGS, entry=entry, **over)
 
-        out["project"] = project
+            return run
+
+        for entry in _project_entries()[0]:
+            out[entry] = project_runner(entry)
 
     def scipy_runner(meth):
         def run(case):
@@ -302,8 +316,9 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     numba_peer.warm_up()
     log(f"  {time.perf_counter() - t0:.1f} s")
-    if "project" in run:
-        run["project"](cases[0])  # load the extension before timing
+    for name in run:
+        if name.startswith("project"):
+            run[name](cases[0])  # load the extension (and pandas) before timing
 
     print(f"Machine: {machine()}")
     print(f"Settings: {SETTINGS}, {args.rounds} interleaved rounds")
