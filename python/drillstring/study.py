@@ -1,0 +1,806 @@
+"""Stochastic drilling studies: Monte Carlo over the formation and sweeps over operating points,
+run in chunks, written incrementally to Parquet, resumable, locally or on a Dask cluster.
+
+A :class:`Study` is a base configuration, the per-case random inputs (distributions of flat
+configuration keys and, optionally, a random layered formation), an optional deterministic
+sweep, the number of cases, the seed and the chunk size. :func:`run_study` splits the cases into
+chunks; each chunk is one call of the batch engine and one Parquet file in the output
+directory. :func:`load_study` reads them back as one DataFrame.
+
+Cases and draws
+    Case ``i`` (0-based) belongs to sweep point ``i // cases_per_point`` and is replicate
+    ``i % cases_per_point`` there. Its random inputs are drawn with
+    :func:`drillstring.formation.case_rng` from ``(seed, replicate, name)``: they depend only
+    on the seed and the case index, never on chunking, threads or workers. Every sweep point sees
+    the same formations (common random numbers), so differences between points are the effect of
+    the operating point, not of sampling noise. A study without a sweep has one point and
+    ``replicate = case``.
+
+Output directory
+    ``study.toml`` (the resolved specification, written first) and one
+    ``chunk-NNNNNN.parquet`` per chunk of ``chunk_size`` cases. A chunk is written to a
+    temporary name and renamed when complete, with page checksums; on a rerun a chunk is
+    skipped only if it is valid Parquet carrying this study's fingerprint and exactly its cases,
+    otherwise it is recomputed. A directory holding a different study is refused.
+
+Columns (one row per case)
+    ``case``, ``point``, ``replicate``; the inputs (sweep keys and drawn keys, named as the
+    configuration keys, e.g. ``params.k_c``; a random layered formation as
+    ``formation.thickness.<j>`` (m, the last layer's infinite) and ``formation.<property>.<j>``
+    for layer ``j``); the summary metrics of :data:`SUMMARY_METRICS` (see
+    ``docs/model.md``, "Outputs"); the solver counters ``n_rhs``, ``n_accepted``,
+    ``n_rejected``; ``ok``; ``failure_kind`` (``None`` when ok; ``invalid_config``,
+    ``step_size_too_small``, ``too_many_steps``, ``event_accumulation``, ``non_finite``),
+    ``failure_t`` (s) and ``failure_message``. A failed case keeps the metrics of the run up to
+    ``failure_t`` (all missing for ``invalid_config``); the other cases are unaffected.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import sys
+import tomllib
+import uuid
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from .config import Config, preset
+from .errors import ConfigError, ConfigTypeError
+from .formation import Distribution, RandomLayers, case_rng, distribution_from_dict
+
+__all__ = [
+    "COUNT_METRICS",
+    "FLOAT_METRICS",
+    "SUMMARY_METRICS",
+    "ChunkDone",
+    "Study",
+    "StudyError",
+    "StudyReport",
+    "load_study",
+    "load_study_spec",
+    "run_chunk",
+    "run_study",
+    "simulate_cases",
+]
+
+FLOAT_METRICS = (
+    "peak_bit_speed",
+    "min_bit_speed",
+    "stick_fraction",
+    "off_bottom_fraction",
+    "peak_lateral",
+    "rms_top_torque",
+    "peak_top_torque",
+    "mean_wob_last_half",
+    "mean_bit_speed_last_half",
+    "max_table_speed_deviation",
+    "wall_contact_fraction",
+)
+COUNT_METRICS = ("n_impacts", "n_lift_offs")
+#: The per-case summary metrics (``docs/model.md``, "Outputs").
+SUMMARY_METRICS = FLOAT_METRICS + COUNT_METRICS
+_STATS = ("n_rhs", "n_accepted", "n_rejected")
+_FAILURE = ("ok", "failure_kind", "failure_t", "failure_message")
+
+_SPEC_FILE = "study.toml"
+_CHUNK_GLOB = "chunk-*.parquet"
+_META_KEY = b"drillstring.study"
+
+
+class StudyError(RuntimeError):
+    """A study cannot run or be loaded: the output directory holds another study, or cases are
+    missing or duplicated."""
+
+
+# --- specification --------------------------------------------------------------------------
+
+
+def _layer_column(name: str, layer: int) -> str:
+    return f"formation.{name}.{layer}"
+
+
+def _flat_key(key: str) -> str:
+    """``"k_c"`` -> ``"params.k_c"``; dotted keys are kept."""
+    return key if "." in key else f"params.{key}"
+
+
+@dataclass(frozen=True)
+class Study:
+    """A stochastic study (see the module docstring for cases, draws and outputs).
+
+    Attributes
+    ----------
+    base : Config
+        The configuration every case starts from.
+    n_cases : int
+        Total number of cases, >= 1; a multiple of the number of sweep points.
+    seed : int
+        Study seed, >= 0.
+    chunk_size : int
+        Cases per chunk (one batch call and one Parquet file), >= 1; default 1000.
+    distributions : mapping of str to Distribution
+        Random inputs, keyed by flat configuration key (``"params.k_c"``; a bare Params name
+        such as ``"k_c"`` is accepted and qualified). Each must be a numeric key of
+        :meth:`Config.to_core_dict`.
+    layers : RandomLayers or None
+        A random layered formation (the core's ``formation.*`` sequences per case).
+    sweep : mapping of str to sequence of float
+        Deterministic axes; the points are their Cartesian product, first key slowest.
+    """
+
+    base: Config
+    n_cases: int
+    seed: int
+    chunk_size: int = 1000
+    distributions: Mapping[str, Distribution] = field(default_factory=dict)
+    layers: RandomLayers | None = None
+    sweep: Mapping[str, Sequence[float]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.base, Config):
+            raise ConfigTypeError(
+                f"base must be a Config, got {type(self.base).__name__}", field="base"
+            )
+        for name in ("n_cases", "chunk_size"):
+            object.__setattr__(self, name, _int(f"study.{name}", getattr(self, name), 1))
+        object.__setattr__(self, "seed", _int("study.seed", self.seed, 0))
+        core = self.base.to_core_dict()
+
+        def numeric(where: str, key: str) -> str:
+            flat = _flat_key(key)
+            if not isinstance(core.get(flat), float):
+                numeric_keys = [k for k, v in core.items() if isinstance(v, float)]
+                raise ConfigError(
+                    f"{where}.{key}: {flat!r} is not a numeric configuration key; allowed: "
+                    + ", ".join(numeric_keys),
+                    field=f"{where}.{key}",
+                    value=key,
+                    allowed="a numeric key of Config.to_core_dict()",
+                )
+            return flat
+
+        dists = {}
+        for key, dist in self.distributions.items():
+            flat = numeric("distributions", key)
+            dists[flat] = distribution_from_dict(f"distributions.{flat}", dist)
+        sweep = {}
+        for key, values in self.sweep.items():
+            flat = numeric("sweep", key)
+            if flat in dists:
+                raise ConfigError(f"{flat} is both swept and random", field=f"sweep.{key}")
+            arr = np.asarray(values, dtype=float)
+            if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
+                raise ConfigError(
+                    f"sweep.{key} must be a non-empty list of finite numbers, got {values!r}",
+                    field=f"sweep.{key}",
+                    value=values,
+                    allowed="a non-empty list of finite numbers",
+                )
+            sweep[flat] = tuple(float(v) for v in arr)
+        if self.layers is not None:
+            if not isinstance(self.layers, RandomLayers):
+                raise ConfigTypeError("layers must be a RandomLayers", field="layers")
+            for prop in self.layers.properties:
+                if f"params.{prop}" in dists or f"params.{prop}" in sweep:
+                    raise ConfigError(
+                        f"params.{prop} is varied both per layer and per case; vary it in one"
+                        " place",
+                        field=f"layers.properties.{prop}",
+                    )
+        object.__setattr__(self, "distributions", dists)
+        object.__setattr__(self, "sweep", sweep)
+        if self.n_cases % self.n_points:
+            raise ConfigError(
+                f"study.n_cases = {self.n_cases} is not a multiple of the {self.n_points} sweep"
+                " points",
+                field="study.n_cases",
+                value=self.n_cases,
+                allowed=f"a multiple of {self.n_points}",
+            )
+
+    # --- derived sizes --------------------------------------------------------------------
+
+    @property
+    def n_points(self) -> int:
+        """Number of sweep points (1 without a sweep)."""
+        return math.prod(len(v) for v in self.sweep.values())
+
+    @property
+    def cases_per_point(self) -> int:
+        return self.n_cases // self.n_points
+
+    @property
+    def n_chunks(self) -> int:
+        return -(-self.n_cases // self.chunk_size)
+
+    def chunk_range(self, chunk: int) -> range:
+        """The case indices of chunk ``chunk``."""
+        if not 0 <= chunk < self.n_chunks:
+            raise IndexError(f"chunk {chunk} out of range [0, {self.n_chunks})")
+        start = chunk * self.chunk_size
+        return range(start, min(start + self.chunk_size, self.n_cases))
+
+    # --- inputs -----------------------------------------------------------------------------
+
+    def sweep_points(self) -> dict[str, np.ndarray]:
+        """The sweep values at every point, ``{key: (n_points,)}`` (first key slowest)."""
+        if not self.sweep:
+            return {}
+        grids = np.meshgrid(*[np.asarray(v) for v in self.sweep.values()], indexing="ij")
+        return {k: g.ravel() for k, g in zip(self.sweep, grids, strict=True)}
+
+    def inputs(self, cases: range | Sequence[int]) -> dict[str, np.ndarray]:
+        """The per-case inputs of ``cases``: ``case``, ``point``, ``replicate``, the sweep
+        values, the drawn values and the layer columns, each an array over ``cases``."""
+        case = np.asarray(cases, dtype=np.int64)
+        point, replicate = np.divmod(case, self.cases_per_point)
+        out: dict[str, np.ndarray] = {"case": case, "point": point, "replicate": replicate}
+        for key, values in self.sweep_points().items():
+            out[key] = values[point]
+        for key, dist in self.distributions.items():
+            out[key] = np.array(
+                [dist.draw(case_rng(self.seed, int(j), key)) for j in replicate], dtype=float
+            )
+        if self.layers is not None:
+            drawn = [self.layers.draw(self.seed, int(j)) for j in replicate]
+            for name in ("thickness", *self.layers.properties):
+                for layer in range(self.layers.n_layers):
+                    out[_layer_column(name, layer)] = np.array(
+                        [d[name][layer] for d in drawn], dtype=float
+                    )
+        return out
+
+    # --- serialisation --------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """The specification as a TOML-ready nested dict (base configuration in full)."""
+        out: dict[str, Any] = {
+            "study": {
+                "n_cases": self.n_cases,
+                "seed": self.seed,
+                "chunk_size": self.chunk_size,
+            },
+            "base": self.base.to_dict(),
+        }
+        if self.distributions:
+            out["distributions"] = {k: d.to_dict() for k, d in self.distributions.items()}
+        if self.layers is not None:
+            out["layers"] = self.layers.to_dict()
+        if self.sweep:
+            out["sweep"] = {k: list(v) for k, v in self.sweep.items()}
+        return out
+
+    def fingerprint(self) -> str:
+        """SHA-256 of the canonical specification: two studies with the same fingerprint
+        produce the same cases."""
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], root: Path | None = None) -> Study:
+        """Build from the TOML layout (see ``docs/studies.md``). ``root`` resolves a relative
+        ``base.file``."""
+        _reject(data, ("study", "base", "distributions", "layers", "sweep"), "")
+        head = data.get("study", {})
+        _reject(head, ("n_cases", "cases_per_point", "seed", "chunk_size"), "study")
+        sweep = dict(data.get("sweep", {}))
+        n_points = math.prod(len(v) for v in sweep.values() if isinstance(v, list))
+        if "n_cases" in head:
+            n_cases = head["n_cases"]
+            if "cases_per_point" in head:
+                raise ConfigError(
+                    "give study.n_cases or study.cases_per_point, not both",
+                    field="study.cases_per_point",
+                )
+        elif "cases_per_point" in head:
+            n_cases = _int("study.cases_per_point", head["cases_per_point"], 1) * n_points
+        else:
+            raise ConfigError("study.n_cases is required", field="study.n_cases")
+        if "seed" not in head:
+            raise ConfigError("study.seed is required", field="study.seed")
+        layers = data.get("layers")
+        return cls(
+            base=base_config(data.get("base", {}), root),
+            n_cases=n_cases,
+            seed=head["seed"],
+            chunk_size=head.get("chunk_size", 1000),
+            distributions=dict(data.get("distributions", {})),
+            layers=None if layers is None else RandomLayers.from_dict(layers),
+            sweep=sweep,
+        )
+
+    def dumps(self) -> str:
+        import tomli_w
+
+        return tomli_w.dumps(self.to_dict())
+
+
+def base_config(table: Mapping[str, Any], root: Path | None = None) -> Config:
+    """The ``[base]`` table: ``preset = "<name>"`` or ``file = "<path>"`` (relative to
+    ``root``), then any configuration sections (``[base.run]``, ...) merged over it; with
+    neither, the sections alone (missing keys take their defaults)."""
+    if not isinstance(table, Mapping):
+        raise ConfigTypeError("[base] must be a table", field="base")
+    table = dict(table)
+    name, path = table.pop("preset", None), table.pop("file", None)
+    if name is not None and path is not None:
+        raise ConfigError("give base.preset or base.file, not both", field="base.file")
+    if name is not None:
+        start = preset(name).to_dict()
+    elif path is not None:
+        from .config import load
+
+        start = load((root or Path.cwd()) / path).to_dict()
+    else:
+        start = {}
+    for section, values in table.items():
+        if not isinstance(values, Mapping):
+            raise ConfigTypeError(f"base.{section} must be a table", field=f"base.{section}")
+        merged = dict(start.get(section, {}))
+        if section == "controller" and "kind" in values:
+            merged = {}  # the gains of another kind do not carry over
+        merged.update(values)
+        start[section] = merged
+    try:
+        return Config.from_dict(start)
+    except ConfigError as exc:
+        raise exc.with_prefix("base") from None
+
+
+def load_study_spec(path: str | Path) -> Study:
+    """Read a study specification from a TOML file."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"cannot read study {str(path)!r}: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    return Study.from_dict(data, root=path.parent)
+
+
+def _int(where: str, value: object, lo: int) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ConfigTypeError(
+            f"{where} must be an integer >= {lo}, got {type(value).__name__} {value!r}",
+            field=where,
+            value=value,
+            allowed=f"an integer >= {lo}",
+        )
+    if value < lo:
+        raise ConfigError(
+            f"{where} = {value!r} is out of range: allowed an integer >= {lo}",
+            field=where,
+            value=value,
+            allowed=f"an integer >= {lo}",
+        )
+    return int(value)
+
+
+def _reject(table: object, allowed: Sequence[str], where: str) -> None:
+    if not isinstance(table, Mapping):
+        raise ConfigTypeError(f"[{where}] must be a table", field=where)
+    for key in table:
+        if key not in allowed:
+            name = f"{where}.{key}" if where else key
+            raise ConfigError(
+                f"unknown key {name!r}; allowed: {', '.join(allowed)}",
+                field=name,
+                value=table[key],
+                allowed=", ".join(allowed),
+            )
+
+
+# --- the engine -----------------------------------------------------------------------------
+
+
+def simulate_cases(
+    base: Mapping[str, float | str],
+    overrides: Mapping[str, np.ndarray],
+    n_cases: int,
+    threads: int = 0,
+    formation: Mapping[str, np.ndarray] | None = None,
+) -> dict[str, np.ndarray]:
+    """Run ``n_cases`` variants of the core dict ``base``, case ``j`` with
+    ``overrides[key][j]`` substituted and, if given, the layered formation
+    ``formation[field][j]`` (``field`` among ``thickness``, ``k_c``, ...; arrays of shape
+    ``(n_cases, n_layers)``); return the output columns (metrics, counters, failure), one entry
+    per case, in case order.
+
+    One ``_drillcore.simulate`` per case on a pool of ``threads`` threads (0: one per CPU);
+    the core releases the GIL while it integrates. An invalid case configuration is recorded as
+    ``failure_kind = "invalid_config"``; it does not raise.
+    """
+    from . import _drillcore
+
+    def one(j: int) -> dict[str, Any]:
+        core: dict[str, Any] = dict(base)
+        for key, values in overrides.items():
+            core[key] = float(values[j])
+        for name, values in (formation or {}).items():
+            core[f"formation.{name}"] = [float(v) for v in values[j]]
+        try:
+            raw = _drillcore.simulate(core)
+        except ConfigError as exc:
+            return {"failure": {"kind": "invalid_config", "t": math.nan, "message": str(exc)}}
+        return raw
+
+    workers = threads if threads > 0 else (os.cpu_count() or 1)
+    if workers == 1 or n_cases <= 1:
+        raws = [one(j) for j in range(n_cases)]
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            raws = list(pool.map(one, range(n_cases)))
+    return _columns_from_raw(raws)
+
+
+def _columns_from_raw(raws: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+    n = len(raws)
+    cols: dict[str, np.ndarray] = {m: np.full(n, np.nan) for m in FLOAT_METRICS}
+    for name in (*COUNT_METRICS, *_STATS):
+        cols[name] = np.zeros(n, dtype=np.int64)
+    ok = np.ones(n, dtype=bool)
+    kind: list[str | None] = [None] * n
+    message: list[str | None] = [None] * n
+    t_fail = np.full(n, np.nan)
+    valid = np.ones(n, dtype=bool)  # False: no outputs at all (invalid configuration)
+    for j, raw in enumerate(raws):
+        failure = raw.get("failure")
+        if failure is not None:
+            ok[j] = False
+            kind[j], t_fail[j], message[j] = failure["kind"], failure["t"], failure["message"]
+        summary = raw.get("summary")
+        if summary is None:
+            valid[j] = False
+            continue
+        for m in SUMMARY_METRICS:
+            cols[m][j] = summary[m]
+        for s in _STATS:
+            cols[s][j] = raw["stats"][s]
+    cols["_valid"] = valid
+    cols["ok"] = ok
+    cols["failure_kind"] = np.array(kind, dtype=object)
+    cols["failure_t"] = t_fail
+    cols["failure_message"] = np.array(message, dtype=object)
+    return cols
+
+
+def _engine_overrides(study: Study, inputs: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The per-case scalar keys the engine reads: the sweep and drawn configuration keys."""
+    keys = (*study.sweep, *study.distributions)
+    return {k: np.ascontiguousarray(inputs[k], dtype=float) for k in keys}
+
+
+def _engine_formation(
+    study: Study, inputs: Mapping[str, np.ndarray]
+) -> dict[str, np.ndarray] | None:
+    """The per-case layers, ``{field: (n_cases, n_layers)}``, or None (homogeneous)."""
+    if study.layers is None:
+        return None
+    n = study.layers.n_layers
+    return {
+        name: np.column_stack([inputs[_layer_column(name, j)] for j in range(n)])
+        for name in ("thickness", *study.layers.properties)
+    }
+
+
+def run_chunk(spec: Mapping[str, Any], chunk: int, threads: int = 0) -> pa.Table:
+    """Compute chunk ``chunk`` of the study ``spec`` (:meth:`Study.to_dict`) and return its
+    table (the Parquet schema of the study, with the fingerprint in the metadata).
+
+    A pure function of its arguments, importable as ``drillstring.study.run_chunk``: this is
+    the task a Dask worker runs.
+    """
+    study = Study.from_dict(spec)
+    cases = study.chunk_range(chunk)
+    inputs = study.inputs(cases)
+    outputs = simulate_cases(
+        study.base.to_core_dict(),
+        _engine_overrides(study, inputs),
+        len(cases),
+        threads,
+        formation=_engine_formation(study, inputs),
+    )
+    return _to_table(study, inputs, outputs)
+
+
+def _to_table(
+    study: Study, inputs: Mapping[str, np.ndarray], outputs: Mapping[str, np.ndarray]
+) -> pa.Table:
+    missing = ~np.asarray(outputs["_valid"], dtype=bool)  # no outputs (invalid_config)
+    arrays: dict[str, pa.Array] = {}
+    for name, values in inputs.items():
+        arrays[name] = pa.array(values, type=pa.int64() if name in _INDEX else pa.float64())
+    for name in FLOAT_METRICS:
+        arrays[name] = pa.array(np.asarray(outputs[name], dtype=float), type=pa.float64())
+    for name in (*COUNT_METRICS, *_STATS):
+        counts = np.asarray(outputs[name], dtype=np.int64)
+        arrays[name] = pa.array(counts, type=pa.int64(), mask=missing)
+    arrays["ok"] = pa.array(np.asarray(outputs["ok"], dtype=bool), type=pa.bool_())
+    arrays["failure_kind"] = pa.array(list(outputs["failure_kind"]), type=pa.string())
+    arrays["failure_t"] = pa.array(np.asarray(outputs["failure_t"], dtype=float))
+    arrays["failure_message"] = pa.array(list(outputs["failure_message"]), type=pa.string())
+    table = pa.table(arrays)
+    return table.replace_schema_metadata({_META_KEY: study.fingerprint().encode()})
+
+
+_INDEX = ("case", "point", "replicate")
+
+
+# --- running --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ChunkDone:
+    """Passed to ``on_chunk`` after a chunk is on disk (or found complete)."""
+
+    chunk: int
+    n_cases: int
+    n_failed: int
+    skipped: bool
+    path: Path
+
+
+@dataclass
+class StudyReport:
+    """What :func:`run_study` did."""
+
+    out_dir: Path
+    n_cases: int
+    n_chunks: int
+    computed: list[int] = field(default_factory=list)
+    skipped: list[int] = field(default_factory=list)
+    n_failed: int = 0
+
+
+def chunk_path(out_dir: Path, chunk: int) -> Path:
+    return out_dir / f"chunk-{chunk:06d}.parquet"
+
+
+def _chunk_complete(path: Path, study: Study, chunk: int, fingerprint: str) -> bool:
+    """True if ``path`` is valid Parquet of this study holding exactly the chunk's cases."""
+    try:
+        table = pq.read_table(path, page_checksum_verification=True)
+        meta = table.schema.metadata or {}
+        if meta.get(_META_KEY) != fingerprint.encode():
+            return False
+        cases = table.column("case").to_numpy()
+        expected = study.chunk_range(chunk)
+        return bool(np.array_equal(cases, np.arange(expected.start, expected.stop)))
+    except (OSError, pa.ArrowException, KeyError, ValueError):
+        return False
+
+
+def _write_atomic(table: pa.Table, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp")
+    try:
+        pq.write_table(table, tmp, write_page_checksum=True)
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    dir_fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+
+
+def _prepare(study: Study, out_dir: Path) -> str:
+    """Create or check ``out_dir``; returns the fingerprint."""
+    fingerprint = study.fingerprint()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    spec_path = out_dir / _SPEC_FILE
+    if spec_path.exists():
+        try:
+            existing = Study.from_dict(tomllib.loads(spec_path.read_text(encoding="utf-8")))
+        except (ConfigError, tomllib.TOMLDecodeError) as exc:
+            raise StudyError(f"{spec_path} is not a study specification: {exc}") from None
+        if existing.fingerprint() != fingerprint:
+            raise StudyError(
+                f"{out_dir} holds a different study (fingerprint {existing.fingerprint()[:12]}"
+                f" != {fingerprint[:12]}); use another output directory"
+            )
+    else:
+        tmp = spec_path.with_name(f".{_SPEC_FILE}.{os.getpid()}.tmp")
+        tmp.write_text(study.dumps(), encoding="utf-8")
+        os.replace(tmp, spec_path)
+    for stale in out_dir.glob(".chunk-*.tmp"):  # left by a crash during a write
+        stale.unlink(missing_ok=True)
+    return fingerprint
+
+
+class _Progress:
+    """tqdm when installed, else a counter on stderr."""
+
+    def __init__(self, total: int, enabled: bool, desc: str) -> None:
+        self.total, self.done, self.enabled, self.bar = total, 0, enabled, None
+        if not enabled:
+            return
+        try:
+            from tqdm.auto import tqdm
+        except ImportError:
+            self.desc = desc
+            return
+        self.bar = tqdm(total=total, desc=desc, unit="case", dynamic_ncols=True)
+
+    def update(self, n: int) -> None:
+        self.done += n
+        if self.bar is not None:
+            self.bar.update(n)
+        elif self.enabled:
+            print(f"\r{self.desc}: {self.done}/{self.total} cases", end="", file=sys.stderr)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        elif self.enabled:
+            print(file=sys.stderr)
+
+
+def run_study(
+    study: Study,
+    out_dir: str | Path,
+    *,
+    threads: int = 0,
+    client: Any = None,
+    progress: bool = True,
+    on_chunk: Callable[[ChunkDone], None] | None = None,
+    max_in_flight: int | None = None,
+) -> StudyReport:
+    """Run ``study`` into ``out_dir``, resuming whatever an earlier run completed.
+
+    Parameters
+    ----------
+    study : Study
+        The specification.
+    out_dir : path
+        Output directory (created). If it already holds this study, its valid chunks are
+        kept; a different study there is refused with :class:`StudyError`.
+    threads : int
+        Threads of the engine per chunk (0: one per CPU locally). With ``client``, the
+        threads each task uses on its worker; 0 there means 1, as Dask already runs one task
+        per worker thread.
+    client : dask.distributed.Client, optional
+        Run the chunks as tasks (:func:`run_chunk`) on the cluster; the results come back to
+        this process, which writes them. Without it, chunks run here one after another.
+    progress : bool
+        Show a progress bar (tqdm if installed, else a counter on stderr).
+    on_chunk : callable, optional
+        Called with a :class:`ChunkDone` after each chunk is on disk or found complete
+        (monitoring; an exception raised there stops the run like Ctrl-C would).
+    max_in_flight : int, optional
+        With ``client``: chunks submitted at a time (default twice the cluster's threads),
+        which bounds the memory of this process.
+
+    Returns
+    -------
+    StudyReport
+        The chunks computed and skipped and the number of failed cases among the computed.
+    """
+    out_dir = Path(out_dir)
+    fingerprint = _prepare(study, out_dir)
+    report = StudyReport(out_dir=out_dir, n_cases=study.n_cases, n_chunks=study.n_chunks)
+    todo = []
+    bar = _Progress(study.n_cases, progress, desc=out_dir.name or "study")
+    try:
+        for chunk in range(study.n_chunks):
+            path = chunk_path(out_dir, chunk)
+            if path.exists() and _chunk_complete(path, study, chunk, fingerprint):
+                report.skipped.append(chunk)
+                bar.update(len(study.chunk_range(chunk)))
+                if on_chunk is not None:
+                    on_chunk(ChunkDone(chunk, len(study.chunk_range(chunk)), 0, True, path))
+            else:
+                todo.append(chunk)
+        spec = study.to_dict()
+        for chunk, table in _execute(spec, todo, threads, client, max_in_flight):
+            path = chunk_path(out_dir, chunk)
+            _write_atomic(table, path)
+            n_failed = table.num_rows - pc.sum(table.column("ok")).as_py()
+            report.computed.append(chunk)
+            report.n_failed += n_failed
+            bar.update(table.num_rows)
+            if on_chunk is not None:
+                on_chunk(ChunkDone(chunk, table.num_rows, n_failed, False, path))
+    finally:
+        bar.close()
+    return report
+
+
+def _execute(
+    spec: dict[str, Any],
+    chunks: list[int],
+    threads: int,
+    client: Any,
+    max_in_flight: int | None,
+) -> Iterator[tuple[int, pa.Table]]:
+    if client is None:
+        for chunk in chunks:
+            yield chunk, run_chunk(spec, chunk, threads)
+        return
+    from distributed import as_completed
+
+    if max_in_flight is None:
+        max_in_flight = 2 * max(1, sum(client.nthreads().values()))
+    task_threads = threads if threads > 0 else 1
+    spec_future = client.scatter(spec, broadcast=True)
+    pending = iter(chunks)
+    running: dict[str, tuple[int, Any]] = {}
+
+    def submit(chunk: int) -> Any:
+        fut = client.submit(run_chunk, spec_future, chunk, task_threads, pure=False)
+        running[fut.key] = (chunk, fut)
+        return fut
+
+    window = as_completed([submit(c) for c, _ in zip(pending, range(max_in_flight), strict=False)])
+    try:
+        for fut in window:
+            table = fut.result()
+            chunk, _ = running.pop(fut.key)
+            fut.release()
+            nxt = next(pending, None)
+            if nxt is not None:
+                window.add(submit(nxt))
+            yield chunk, table
+    finally:
+        if running:  # interrupted: do not leave work queued on the cluster
+            client.cancel([fut for _, fut in running.values()])
+
+
+# --- loading --------------------------------------------------------------------------------
+
+
+def load_study(out_dir: str | Path, *, allow_partial: bool = False) -> pd.DataFrame:
+    """The results of the study in ``out_dir`` as one DataFrame, one row per case, sorted by
+    ``case`` (see the module docstring for the columns). Count columns are nullable integers
+    (missing for ``invalid_config`` cases).
+
+    Raises :class:`StudyError` if a chunk is missing or invalid (unless ``allow_partial``:
+    then the complete chunks only) or if a case appears more than once.
+    """
+    out_dir = Path(out_dir)
+    spec_path = out_dir / _SPEC_FILE
+    if not spec_path.exists():
+        raise StudyError(f"{out_dir} holds no study ({_SPEC_FILE} is missing)")
+    study = Study.from_dict(tomllib.loads(spec_path.read_text(encoding="utf-8")))
+    fingerprint = study.fingerprint()
+    tables, missing = [], []
+    for chunk in range(study.n_chunks):
+        path = chunk_path(out_dir, chunk)
+        if path.exists() and _chunk_complete(path, study, chunk, fingerprint):
+            tables.append(pq.read_table(path))
+        else:
+            missing.append(chunk)
+    if missing and not allow_partial:
+        raise StudyError(
+            f"{out_dir}: {len(missing)} of {study.n_chunks} chunks missing or invalid (first"
+            f" {missing[:5]}); rerun the study to complete it"
+        )
+    if not tables:
+        return pd.DataFrame()
+    table = pa.concat_tables(tables)
+    df = table.to_pandas(types_mapper=_nullable_ints)
+    for name in _INDEX:
+        df[name] = df[name].astype(np.int64)
+    if df["case"].duplicated().any():
+        raise StudyError(f"{out_dir}: duplicated cases")
+    return df.sort_values("case", ignore_index=True)
+
+
+def _nullable_ints(arrow_type: pa.DataType) -> Any:
+    return pd.Int64Dtype() if arrow_type == pa.int64() else None
