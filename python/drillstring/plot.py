@@ -1,0 +1,500 @@
+"""The paper's figures (Figs. 2-11) for one run, and overlays for comparing runs.
+
+Each panel function draws into a given matplotlib ``Axes`` (or a new one) and returns it; each
+figure function returns a :class:`matplotlib.figure.Figure`. Figures are built with the
+object-oriented API (``Figure()``, not ``pyplot``), so nothing here needs a display or a
+particular backend, no global figure list grows in a long script, and a returned figure shows
+once in Jupyter. To draw into your own ``pyplot`` layout, pass ``ax=``::
+
+    import drillstring as ds
+    from drillstring import plot
+
+    res = ds.simulate(ds.Config.paper("lqr"))
+    figs = plot.figure_set(res)            # {"speeds": Fig. 7, "wob": Fig. 8, ...}
+    plot.save_figures(figs, "out/", formats=("png", "pdf"))
+    plot.overview(res).savefig("lqr.png")  # all panels on one page
+
+Display units: WOB in kN, torques in kN m, axial displacement in mm, lateral displacement in cm;
+speeds in rad/s, time in s.
+
+Paper figure  | panel             | function
+------------- | ----------------- | -------------------------------------------------
+Fig. 2 / 7    | bit, table speed  | :func:`plot_speeds` (solid bit, dashed table)
+Fig. 3 / 8    | WOB               | :func:`plot_wob`
+Fig. 4 / 9    | TOB, top torque   | :func:`plot_torques` (solid TOB, dashed top torque)
+Fig. 5 / 10   | axial at the bit  | :func:`plot_axial`
+Fig. 6 / 11   | lateral motion    | :func:`plot_lateral` (r(t)) and :func:`plot_orbit` (X, Y)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
+
+from .params import Params
+
+if TYPE_CHECKING:
+    from .config import Config
+    from .result import Result
+
+__all__ = [
+    "FIGURE_NAMES",
+    "case_title",
+    "compare_figure",
+    "controller_label",
+    "figure_set",
+    "overview",
+    "plot_axial",
+    "plot_lateral",
+    "plot_orbit",
+    "plot_run",
+    "plot_speeds",
+    "plot_torques",
+    "plot_wob",
+    "save_figures",
+]
+
+#: Names of the figures of :func:`figure_set`, in the paper's order (Figs. 2-6 / 7-11).
+FIGURE_NAMES = ("speeds", "wob", "torque", "axial", "lateral")
+
+#: Paper figure numbers (open loop, closed loop) of each figure of :func:`figure_set`.
+PAPER_FIGURES = {
+    "speeds": (2, 7),
+    "wob": (3, 8),
+    "torque": (4, 9),
+    "axial": (5, 10),
+    "lateral": (6, 11),
+}
+
+_KN = 1e-3  # N -> kN and N m -> kN m
+_MM = 1e3  # m -> mm
+_CM = 1e2  # m -> cm
+
+_BIT = {"color": "C0", "lw": 0.8}
+_TABLE = {"color": "C3", "lw": 1.0, "ls": "--"}
+_REFERENCE = {"color": "0.45", "lw": 0.8, "ls": ":"}
+
+_CONTROLLER_NAMES = {
+    "open_loop": "open loop",
+    "lqr": "LQR",
+    "lqr_observer": "LQR + observer",
+    "pi": "PI speed loop",
+    "torque_feedback": "torque feedback",
+}
+
+
+# --- titles -------------------------------------------------------------------------------------
+
+
+def controller_label(config: Config) -> str:
+    """A short name of the controller of ``config`` (``"LQR"``, ``"open loop"``, ...)."""
+    return _CONTROLLER_NAMES.get(config.controller.kind, config.controller.kind)
+
+
+def case_title(config: Config) -> str:
+    """One line saying the case: controller (with gains), ω_d, F_0, and whether it is Table 1.
+
+    >>> from drillstring import Config
+    >>> case_title(Config.paper("lqr"))
+    'Table 1, LQR K = [-20, 10, 1.6, 5.7, 0.013], ω_d = 11.6 rad/s, F_0 = 100 kN'
+    """
+    c = config.controller
+    if c.kind == "open_loop":
+        law = "open loop (V_c = K_m n ω_d)"
+    elif c.kind in ("lqr", "lqr_observer"):
+        gains = ", ".join(f"{g:g}" for g in c.gains)
+        law = ("LQR" if c.kind == "lqr" else "LQR on observer estimate") + f" K = [{gains}]"
+    elif c.kind == "pi":
+        law = f"PI k_p = {c.kp:g}, k_i = {c.ki:g}"
+    else:
+        law = f"torque feedback k_p = {c.kp:g}, k_i = {c.ki:g}, k_t = {c.kt:g}"
+    p = config.params
+    where = "Table 1, " if p == Params.table1() else ""
+    return f"{where}{law}, ω_d = {p.omega_d:g} rad/s, F_0 = {p.f_0 * _KN:g} kN"
+
+
+def _status(res: Result) -> str:
+    if res.failure is None:
+        return ""
+    return f" (FAILED at t = {res.failure['t']:.4g} s: {res.failure['kind']})"
+
+
+# --- panels -------------------------------------------------------------------------------------
+
+
+def _axes(ax: Axes | None) -> Axes:
+    if ax is not None:
+        return ax
+    fig = Figure(figsize=(8, 3.2), layout="constrained")
+    return fig.add_subplot()
+
+
+def _mark_failure(ax: Axes, res: Result) -> None:
+    if res.failure is not None:
+        ax.axvline(res.failure["t"], color="k", lw=1.0, ls="-.", label="integration failure")
+
+
+def _finish_time_axis(ax: Axes, res: Result, ylabel: str) -> None:
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel(ylabel)
+    if len(res.t):
+        ax.set_xlim(res.t[0], res.t[-1] if res.failure is None else res.config.run.t_end)
+    ax.grid(True, lw=0.3, alpha=0.6)
+    _mark_failure(ax, res)
+
+
+def _headroom(ax: Axes, frac: float = 0.2) -> None:
+    """Room above the curves for the legend."""
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi + frac * (hi - lo))
+
+
+def plot_speeds(res: Result, ax: Axes | None = None) -> Axes:
+    """Bit speed (solid) and rotary-table speed (dashed), rad/s, with ω_d (Figs. 2 and 7).
+
+    With ``lqr_observer`` the observer's bit-speed estimate is drawn dotted.
+    """
+    ax = _axes(ax)
+    ax.plot(res.t, res["bit_speed"], label="bit speed dφ/dt", **_BIT)
+    if "bit_speed_estimate" in res.signals:
+        ax.plot(
+            res.t,
+            res["bit_speed_estimate"],
+            color="C2",
+            lw=0.8,
+            ls=":",
+            label="bit speed estimate (observer)",
+        )
+    ax.plot(res.t, res["table_speed"], label="table speed dφ_rt/dt", **_TABLE)
+    ax.axhline(
+        res.config.params.omega_d, label=f"ω_d = {res.config.params.omega_d:g} rad/s", **_REFERENCE
+    )
+    ax.axhline(0.0, color="k", lw=0.5)
+    _finish_time_axis(ax, res, "angular speed [rad/s]")
+    _headroom(ax)
+    ax.legend(loc="upper right", fontsize="small", ncols=2)
+    return ax
+
+
+def plot_wob(res: Result, ax: Axes | None = None) -> Axes:
+    """Weight on bit, kN, with F_0 (Figs. 3 and 8). WOB = 0 is bit bounce (bit off bottom)."""
+    ax = _axes(ax)
+    ax.plot(res.t, res["wob"] * _KN, label="WOB", **_BIT)
+    f0 = res.config.params.f_0 * _KN
+    ax.axhline(f0, label=f"F_0 = {f0:g} kN", **_REFERENCE)
+    _finish_time_axis(ax, res, "WOB [kN]")
+    ax.set_ylim(bottom=min(-0.03 * ax.get_ylim()[1], ax.get_ylim()[0]))
+    _headroom(ax)
+    ax.legend(loc="upper right", fontsize="small", ncols=2)
+    return ax
+
+
+def plot_torques(res: Result, ax: Axes | None = None) -> Axes:
+    """Torque on bit (solid) and top torque k_T (φ_rt − φ) (dashed), kN m (Figs. 4 and 9)."""
+    ax = _axes(ax)
+    ax.plot(res.t, res["tob"] * _KN, label="TOB", **_BIT)
+    ax.plot(res.t, res["top_torque"] * _KN, label="top torque", **_TABLE)
+    _finish_time_axis(ax, res, "torque [kN m]")
+    _headroom(ax)
+    ax.legend(loc="upper right", fontsize="small", ncols=2)
+    return ax
+
+
+def plot_axial(res: Result, ax: Axes | None = None) -> Axes:
+    """Axial displacement of the bit x, mm, positive into the formation (Figs. 5 and 10).
+
+    The formation surface s = s_0 sin(n_b φ) (Eq. 10) is drawn thin and grey: the bit is off
+    bottom (bit bounce) where x < s.
+    """
+    ax = _axes(ax)
+    p = res.config.params
+    surface = p.s_0 * np.sin(p.n_b * res["phi"])
+    ax.plot(res.t, surface * _MM, color="0.6", lw=0.5, label="formation surface s")
+    ax.plot(res.t, res["x"] * _MM, label="bit displacement x", **_BIT)
+    _finish_time_axis(ax, res, "axial displacement [mm]")
+    _headroom(ax)
+    ax.legend(loc="upper right", fontsize="small", ncols=2)
+    return ax
+
+
+def _impacts(res: Result) -> np.ndarray:
+    """Times of the collar/wall impacts in the event log."""
+    ev = res.events
+    if len(ev) == 0:
+        return np.empty(0)
+    return ev.loc[ev["kind"] == "impact", "t"].to_numpy(dtype=float)
+
+
+def _at(res: Result, times: np.ndarray, name: str) -> np.ndarray:
+    return np.interp(times, res.t, res[name]) if len(res.t) else np.empty(0)
+
+
+def plot_lateral(res: Result, ax: Axes | None = None) -> Axes:
+    """Radial displacement r of the collar centre, cm, with the wall at the clearance
+    (d_h − d_o)/2 and the impacts marked (Figs. 6 and 11, time series)."""
+    ax = _axes(ax)
+    clearance = 0.5 * (res.config.params.d_h - res.config.params.d_o)
+    ax.plot(res.t, res["r"] * _CM, label="radial displacement r", **_BIT)
+    ax.axhline(clearance * _CM, color="k", lw=1.2, label=f"wall (clearance {clearance * _CM:g} cm)")
+    hits = _impacts(res)
+    if len(hits):
+        ax.plot(
+            hits,
+            np.full(len(hits), clearance * _CM),
+            "v",
+            color="C3",
+            ms=5,
+            label=f"impacts ({len(hits)})",
+        )
+    _finish_time_axis(ax, res, "lateral displacement r [cm]")
+    ax.set_ylim(0.0, clearance * _CM * 1.3)
+    ax.legend(loc="upper left", fontsize="small", ncols=3)
+    return ax
+
+
+def plot_orbit(res: Result, ax: Axes | None = None) -> Axes:
+    """Orbit (X, Y) = r (cos θ, sin θ) of the collar centre, cm, inside the clearance circle
+    (Figs. 6 and 11, whirl)."""
+    ax = _axes(ax)
+    clearance = 0.5 * (res.config.params.d_h - res.config.params.d_o)
+    r, theta = res["r"], res["theta"]
+    ax.plot(r * np.cos(theta) * _CM, r * np.sin(theta) * _CM, color="C0", lw=0.4)
+    ax.add_patch(Circle((0.0, 0.0), clearance * _CM, fill=False, color="k", lw=1.2))
+    hits = _impacts(res)
+    if len(hits):
+        rh, th = _at(res, hits, "r"), _at(res, hits, "theta")
+        ax.plot(
+            rh * np.cos(th) * _CM, rh * np.sin(th) * _CM, "v", color="C3", ms=5, label="impacts"
+        )
+        ax.legend(loc="upper right", fontsize="small")
+    lim = clearance * _CM * 1.08
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_aspect("equal")
+    ax.set_xlabel("X [cm]")
+    ax.set_ylabel("Y [cm]")
+    ax.grid(True, lw=0.3, alpha=0.6)
+    return ax
+
+
+# --- figures for one run -----------------------------------------------------------------------
+
+
+def _paper_number(name: str, res: Result) -> str:
+    open_fig, closed_fig = PAPER_FIGURES[name]
+    return f"cf. Fig. {open_fig if res.config.controller.kind == 'open_loop' else closed_fig}"
+
+
+def figure_set(res: Result, title: str | None = None) -> dict[str, Figure]:
+    """The paper's figure set for one run, one Figure each: ``speeds``, ``wob``, ``torque``,
+    ``axial`` and ``lateral`` (r(t) above the orbit), as in Figs. 2-6 / 7-11.
+
+    Parameters
+    ----------
+    res : Result
+    title : str, optional
+        The case; default :func:`case_title` of the run's configuration.
+    """
+    title = (title or case_title(res.config)) + _status(res)
+    figs: dict[str, Figure] = {}
+    what = {
+        "speeds": ("Bit and rotary table speeds", plot_speeds),
+        "wob": ("Weight on bit", plot_wob),
+        "torque": ("Torque on bit and top torque", plot_torques),
+        "axial": ("Axial displacement at the bit", plot_axial),
+    }
+    for name, (heading, draw) in what.items():
+        fig = Figure(figsize=(8, 3.4), layout="constrained")
+        draw(res, fig.add_subplot())
+        fig.suptitle(f"{heading} ({_paper_number(name, res)})\n{title}", fontsize="medium")
+        figs[name] = fig
+    fig = Figure(figsize=(8, 8.2), layout="constrained")
+    top, bottom = fig.subfigures(2, 1, height_ratios=(1, 1.7))
+    plot_lateral(res, top.add_subplot())
+    plot_orbit(res, bottom.add_subplot())
+    fig.suptitle(
+        f"Lateral motion of the collars ({_paper_number('lateral', res)})\n{title}",
+        fontsize="medium",
+    )
+    figs["lateral"] = fig
+    return figs
+
+
+def overview(res: Result, title: str | None = None) -> Figure:
+    """All panels of the paper's figure set on one page (3 x 2): speeds, WOB, torques, axial
+    displacement, r(t) and the orbit."""
+    fig = Figure(figsize=(12, 9.5), layout="constrained")
+    grid = fig.add_gridspec(3, 2)
+    speeds = fig.add_subplot(grid[0, 0])
+    wob = fig.add_subplot(grid[0, 1], sharex=speeds)
+    torque = fig.add_subplot(grid[1, 0], sharex=speeds)
+    axial = fig.add_subplot(grid[1, 1], sharex=speeds)
+    lateral = fig.add_subplot(grid[2, 0], sharex=speeds)
+    orbit = fig.add_subplot(grid[2, 1])
+    plot_speeds(res, speeds)
+    plot_wob(res, wob)
+    plot_torques(res, torque)
+    plot_axial(res, axial)
+    plot_lateral(res, lateral)
+    plot_orbit(res, orbit)
+    for ax, heading in (
+        (speeds, "bit and table speed"),
+        (wob, "weight on bit"),
+        (torque, "TOB and top torque"),
+        (axial, "axial displacement at the bit"),
+        (lateral, "lateral displacement"),
+        (orbit, "orbit in the borehole"),
+    ):
+        ax.set_title(heading, fontsize="medium")
+    fig.suptitle((title or case_title(res.config)) + _status(res), fontsize="large")
+    return fig
+
+
+# --- comparing runs -----------------------------------------------------------------------------
+
+
+def _labelled(results: Mapping[str, Result] | Sequence[Result]) -> list[tuple[str, Result]]:
+    if isinstance(results, Mapping):
+        return list(results.items())
+    return [(controller_label(r.config), r) for r in results]
+
+
+#: Signals overlaid by :func:`compare_figure`: name -> (axis label, display scale).
+COMPARE_SIGNALS = {
+    "bit_speed": ("bit speed [rad/s]", 1.0),
+    "wob": ("WOB [kN]", _KN),
+    "top_torque": ("top torque [kN m]", _KN),
+    "tob": ("TOB [kN m]", _KN),
+    "table_speed": ("table speed [rad/s]", 1.0),
+    "x": ("bit displacement x [mm]", _MM),
+    "r": ("lateral displacement r [cm]", _CM),
+    "v_c": ("control voltage V_c [V]", 1.0),
+}
+
+
+#: Line colours of the runs in :func:`compare_figure`: the first (the reference, usually the
+#: open loop) dark grey, then the default colour cycle without its blue.
+_RUN_COLOURS = ("0.3", "C1", "C2", "C3", "C0", "C4", "C5", "C6", "C8", "C9")
+
+
+def compare_figure(
+    results: Mapping[str, Result] | Sequence[Result],
+    signals: Iterable[str] = ("bit_speed", "wob", "top_torque", "r"),
+    title: str | None = None,
+) -> Figure:
+    """Overlay several runs (open vs closed loop, several controllers), one panel per signal.
+
+    Parameters
+    ----------
+    results : mapping label -> Result, or sequence of Result
+        The runs; a sequence is labelled by controller.
+    signals : iterable of str
+        Keys of :data:`COMPARE_SIGNALS`; default bit speed, WOB, top torque and r.
+    title : str, optional
+        Default: "Comparison: <labels>" and the shared operating point.
+
+    Returns
+    -------
+    Figure
+        One row per signal, shared time axis, a legend naming every run.
+    """
+    runs = _labelled(results)
+    if not runs:
+        raise ValueError("compare_figure: no results to compare")
+    signals = list(signals)
+    unknown = [s for s in signals if s not in COMPARE_SIGNALS]
+    if unknown or not signals:
+        raise ValueError(
+            f"compare_figure: signals must be a non-empty subset of {tuple(COMPARE_SIGNALS)},"
+            f" got {tuple(signals)}"
+        )
+    fig = Figure(figsize=(10, 2.3 * len(signals) + 1.0), layout="constrained")
+    axes = fig.subplots(len(signals), 1, sharex=True, squeeze=False)[:, 0]
+    # The first run (usually the open loop) is drawn widest and underneath, so that the
+    # controlled runs on top of it stay visible.
+    for i, (label, res) in enumerate(runs):
+        style = {
+            "color": _RUN_COLOURS[i % len(_RUN_COLOURS)],
+            "lw": 1.0 if i == 0 else 0.8,
+            "zorder": 2 + i,
+            "alpha": 0.8 if i == 0 else 0.9,
+        }
+        for ax, name in zip(axes, signals, strict=True):
+            ax.plot(
+                res.t, res[name] * COMPARE_SIGNALS[name][1], label=label + _status(res), **style
+            )
+    first = runs[0][1]
+    for ax, name in zip(axes, signals, strict=True):
+        ax.set_ylabel(COMPARE_SIGNALS[name][0])
+        ax.grid(True, lw=0.3, alpha=0.6)
+        p = first.config.params
+        if name in ("bit_speed", "table_speed"):
+            ax.axhline(p.omega_d, **_REFERENCE)
+        elif name == "wob":
+            ax.axhline(p.f_0 * _KN, **_REFERENCE)
+        elif name == "r":
+            ax.axhline(0.5 * (p.d_h - p.d_o) * _CM, color="k", lw=1.2)
+    axes[-1].set_xlabel("time t [s]")
+    axes[-1].set_xlim(0.0, max(r.config.run.t_end for _, r in runs))
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(
+        handles, labels, loc="outside lower center", ncols=min(len(runs), 5), fontsize="small"
+    )
+    if title is None:
+        p = first.config.params
+        where = "Table 1" if p == Params.table1() else "custom parameters"
+        title = f"{where}, ω_d = {p.omega_d:g} rad/s, F_0 = {p.f_0 * _KN:g} kN"
+    fig.suptitle(title, fontsize="medium")
+    return fig
+
+
+# --- saving -------------------------------------------------------------------------------------
+
+
+def save_figures(
+    figures: Mapping[str, Figure],
+    directory: str | Path,
+    formats: Iterable[str] = ("png",),
+    dpi: float = 110,
+    prefix: str = "",
+) -> list[Path]:
+    """Save each figure as ``<directory>/<prefix><name>.<format>``; returns the paths written.
+
+    The directory (and its parents) is created if needed. ``formats`` are file extensions
+    matplotlib can write (``png``, ``pdf``, ``svg``, ...).
+    """
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    formats = list(formats)
+    paths = []
+    for name, fig in figures.items():
+        for fmt in formats:
+            path = directory / f"{prefix}{name}.{fmt}"
+            fig.savefig(path, dpi=dpi, format=fmt)
+            paths.append(path)
+    return paths
+
+
+def plot_run(
+    res: Result,
+    directory: str | Path,
+    formats: Iterable[str] = ("png",),
+    prefix: str = "",
+    title: str | None = None,
+    dpi: float = 110,
+) -> dict[str, Path]:
+    """Write the figure set of one run (and the one-page ``overview``) into ``directory``.
+
+    Returns ``{figure name: path of the first format}``; every format is written.
+    """
+    figs = figure_set(res, title)
+    figs["overview"] = overview(res, title)
+    formats = list(formats)
+    paths = save_figures(figs, directory, formats, dpi=dpi, prefix=prefix)
+    return dict(zip(figs, paths[:: len(formats)], strict=True))
