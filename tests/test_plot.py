@@ -174,7 +174,8 @@ def test_compare_figure_overlays_the_runs(tmp_path, open_loop, closed_loop):
     (legend,) = fig.legends
     assert [t.get_text() for t in legend.get_texts()] == ["open loop", "LQR"]
     for ax in fig.axes:
-        assert len([line for line in ax.get_lines() if line.get_label() in ("open loop", "LQR")]) == 2
+        runs = [line for line in ax.get_lines() if line.get_label() in ("open loop", "LQR")]
+        assert len(runs) == 2
     # a sequence of results is labelled by controller
     fig = plot.compare_figure([open_loop, closed_loop], signals=("bit_speed",))
     assert [t.get_text() for t in fig.legends[0].get_texts()] == ["open loop", "LQR"]
