@@ -1,8 +1,10 @@
 //! The flat configuration dict of `Config.to_core_dict()` → `(Params, ModelOptions)`, and the
 //! mapping of core errors to the package's Python exceptions.
 
-use drillcore::integrate::SolveError;
-use drillcore::model::{Controller, ModelError, ModelOptions, Params, TobModel, WallModel};
+use drillcore::model::formation::LAYER_FIELDS;
+use drillcore::model::{
+    Controller, Formation, Layer, ModelError, ModelOptions, Params, TobModel, WallModel,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -37,7 +39,7 @@ const KEYS: &[&str] = &[
 ];
 
 /// Builds a `drillstring.errors` exception (`ConfigError` or `ConfigTypeError`).
-fn config_error(
+pub(crate) fn config_error(
     py: Python<'_>,
     class: &str,
     message: String,
@@ -107,20 +109,31 @@ pub fn to_py_err(py: Python<'_>, e: &ModelError) -> PyErr {
                 allowed,
             )
         }
+        ModelError::InvalidLayer {
+            layer,
+            field,
+            value,
+            allowed,
+        } => {
+            let key = format!("formation.{field}[{layer}]");
+            config_error(
+                py,
+                "ConfigError",
+                format!(
+                    "{key} = {value} is out of range (formation layer {layer}): must be {allowed}"
+                ),
+                &key,
+                Some(value),
+                allowed,
+            )
+        }
         ModelError::Solve(ref s) => pyo3::exceptions::PyRuntimeError::new_err(s.to_string()),
     }
 }
 
-/// A short machine-readable name of an integration failure.
+/// A short machine-readable name of a failure ([`ModelError::kind`]).
 pub fn failure_kind(e: &ModelError) -> &'static str {
-    match e {
-        ModelError::Solve(SolveError::StepSizeTooSmall { .. }) => "step_size_too_small",
-        ModelError::Solve(SolveError::TooManySteps { .. }) => "too_many_steps",
-        ModelError::Solve(SolveError::EventAccumulation { .. }) => "event_accumulation",
-        ModelError::Solve(SolveError::NonFinite { .. }) => "non_finite",
-        ModelError::Solve(_) => "invalid_input",
-        ModelError::InvalidParameter { .. } | ModelError::InvalidOption { .. } => "invalid_config",
-    }
+    e.kind()
 }
 
 /// Reads the configuration dict. Missing keys take their defaults (Table 1, `ModelOptions`).
@@ -143,7 +156,10 @@ pub fn core_config(d: &Bound<'_, PyDict>) -> PyResult<(Params, ModelOptions)> {
         let known = KEYS.contains(&key.as_str())
             || key
                 .strip_prefix("params.")
-                .is_some_and(|n| names.contains(&n));
+                .is_some_and(|n| names.contains(&n))
+            || key
+                .strip_prefix("formation.")
+                .is_some_and(|n| LAYER_FIELDS.contains(&n));
         if !known {
             let allowed = "params.<Table 1 field> or one of ".to_string() + &KEYS.join(", ");
             return Err(config_error(
@@ -316,4 +332,105 @@ pub fn core_config(d: &Bound<'_, PyDict>) -> PyResult<(Params, ModelOptions)> {
         o.bit_contact = v != 0.0;
     }
     Ok((p, o))
+}
+
+/// One layer of a formation template: the [`LAYER_FIELDS`] values, NaN meaning "the value
+/// of the case's `params`" (`params.k_c`, …).
+pub type LayerTemplate = [f64; 8];
+
+/// Resolves a template against a case's parameters: no layers is the homogeneous formation.
+pub fn resolve_formation(template: &[LayerTemplate], params: &Params) -> Formation {
+    if template.is_empty() {
+        return Formation::Homogeneous;
+    }
+    let layers = template
+        .iter()
+        .map(|t| {
+            let mut layer = Layer::from_params(params, t[0]);
+            for (k, (_, slot)) in layer.fields_mut().into_iter().enumerate() {
+                if !t[k].is_nan() {
+                    *slot = t[k];
+                }
+            }
+            layer
+        })
+        .collect();
+    Formation::Layered { layers }
+}
+
+/// Reads the layered formation of a flat configuration dict as a template: `formation.<field>`
+/// for the fields of [`LAYER_FIELDS`] (`thickness`, `k_c`, `s_0`, `mu`, `zeta`, `n_b`, `c_1`,
+/// `c_2`), each a sequence of floats, one per layer (top first). `formation.thickness` defines
+/// the layers (its length is the number of layers); a missing key or a NaN entry takes the
+/// value of `params`. Without `formation.thickness` the formation is homogeneous (an empty
+/// template; other `formation.*` keys are then an error).
+pub fn formation_template(d: &Bound<'_, PyDict>) -> PyResult<Vec<LayerTemplate>> {
+    let py = d.py();
+    let seq = |key: &str| -> PyResult<Option<Vec<f64>>> {
+        match d.get_item(key)? {
+            None => Ok(None),
+            Some(v) => v.extract::<Vec<f64>>().map(Some).map_err(|_| {
+                config_error(
+                    py,
+                    "ConfigTypeError",
+                    format!("{key} must be a sequence of numbers (one per layer)"),
+                    key,
+                    None,
+                    "a sequence of real numbers",
+                )
+            }),
+        }
+    };
+    let Some(thickness) = seq("formation.thickness")? else {
+        for name in LAYER_FIELDS {
+            let key = format!("formation.{name}");
+            if d.contains(&key)? {
+                return Err(config_error(
+                    py,
+                    "ConfigError",
+                    format!("{key} given without formation.thickness (which defines the layers)"),
+                    &key,
+                    None,
+                    "formation.thickness with one entry per layer",
+                ));
+            }
+        }
+        return Ok(Vec::new());
+    };
+    let mut template: Vec<LayerTemplate> = thickness
+        .iter()
+        .map(|&h| {
+            let mut t = [f64::NAN; 8];
+            t[0] = h;
+            t
+        })
+        .collect();
+    for (k, name) in LAYER_FIELDS.iter().enumerate().skip(1) {
+        let key = format!("formation.{name}");
+        let Some(values) = seq(&key)? else { continue };
+        if values.len() != template.len() {
+            return Err(config_error(
+                py,
+                "ConfigError",
+                format!(
+                    "{key}: expected ({},) (one per layer, as formation.thickness) but found ({},)",
+                    template.len(),
+                    values.len()
+                ),
+                &key,
+                None,
+                "one value per layer",
+            ));
+        }
+        for (t, v) in template.iter_mut().zip(values) {
+            t[k] = v;
+        }
+    }
+    Ok(template)
+}
+
+/// The formation of a flat configuration dict ([`formation_template`] resolved against
+/// `params`).
+pub fn formation_config(d: &Bound<'_, PyDict>, params: &Params) -> PyResult<Formation> {
+    Ok(resolve_formation(&formation_template(d)?, params))
 }

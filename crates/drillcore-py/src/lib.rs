@@ -6,6 +6,7 @@
 //! naming the key; an integration failure is returned as data (`failure`) with its time and
 //! cause, together with the outputs computed up to it.
 
+mod batch;
 mod config;
 
 use drillcore::model::{self, ContactMode, ModelEvent, Simulation};
@@ -16,7 +17,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use config::{core_config, to_py_err};
+use config::{core_config, formation_config, to_py_err};
 
 fn mode_name(m: ContactMode) -> &'static str {
     match m {
@@ -31,8 +32,9 @@ fn mode_name(m: ContactMode) -> &'static str {
 #[pyfunction]
 fn simulate<'py>(py: Python<'py>, config: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
     let (params, opts) = core_config(config)?;
+    let formation = formation_config(config, &params)?;
     let sim = py
-        .detach(|| model::simulate(&params, &opts))
+        .detach(|| model::simulate_formation(&params, &opts, &formation))
         .map_err(|e| to_py_err(py, &e))?;
     simulation_to_dict(py, &sim)
 }
@@ -120,6 +122,7 @@ fn events_to_dict<'py>(py: Python<'py>, events: &[ModelEvent]) -> PyResult<Bound
     let mut rolling: Vec<Option<bool>> = vec![None; n];
     let mut from: Vec<Option<&str>> = vec![None; n];
     let mut to: Vec<Option<&str>> = vec![None; n];
+    let mut layer: Vec<Option<usize>> = vec![None; n];
     for (i, e) in events.iter().enumerate() {
         t.push(e.t());
         kind.push(match *e {
@@ -143,6 +146,10 @@ fn events_to_dict<'py>(py: Python<'py>, events: &[ModelEvent]) -> PyResult<Bound
                 to[i] = Some(mode_name(b));
                 "contact_mode"
             }
+            ModelEvent::LayerChange { layer: k, .. } => {
+                layer[i] = Some(k);
+                "layer_change"
+            }
         });
     }
     let d = PyDict::new(py);
@@ -154,6 +161,7 @@ fn events_to_dict<'py>(py: Python<'py>, events: &[ModelEvent]) -> PyResult<Bound
     d.set_item("rolling", PyList::new(py, rolling)?)?;
     d.set_item("from", PyList::new(py, from)?)?;
     d.set_item("to", PyList::new(py, to)?)?;
+    d.set_item("layer", PyList::new(py, layer)?)?;
     Ok(d)
 }
 
@@ -262,5 +270,6 @@ fn _drillcore(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(derivatives, m)?)?;
     m.add_function(wrap_pyfunction!(initial_state, m)?)?;
     m.add_function(wrap_pyfunction!(derived, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::simulate_batch, m)?)?;
     Ok(())
 }

@@ -38,7 +38,7 @@ fn rhs_and_events_do_not_allocate() {
     let s = [c, 0.0, 0.4, -5.0, 1.0, 8.0, 1.1, 11.6, 150.0, 0.004, 0.0];
     let y = to_internal(&s);
     let mut dy = y;
-    let mut g = [0.0; 5];
+    let mut g = vec![0.0; sys.n_events()];
     let mut acc = 0.0;
     for wall in [
         WallContact::Free,

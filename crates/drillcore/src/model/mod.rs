@@ -7,6 +7,7 @@
 //!   frequencies;
 //! * [`state`]: the public (polar) and internal (Cartesian) state orders and conversions;
 //! * [`bit`]: formation surface, WOB and TOB (Eqs. 7–14);
+//! * [`formation`]: homogeneous and layered formations (interfaces along depth);
 //! * [`drive`]: motor voltage laws ([`Controller`], Eq. 21);
 //! * [`rhs`]: the equations of motion (Eqs. 1–6) as a pure function [`accelerations`];
 //! * [`wall`]: the impact map (Eqs. 15–17) and sustained-contact mode selection;
@@ -16,6 +17,7 @@
 
 pub mod bit;
 pub mod drive;
+pub mod formation;
 pub mod params;
 pub mod rhs;
 pub mod simulate;
@@ -28,9 +30,13 @@ use crate::integrate::SolveError;
 
 pub use bit::TobModel;
 pub use drive::{Controller, TABLE1_GAINS};
+pub use formation::{Formation, Interface, Layer};
 pub use params::{CriticalFrequencies, Derived, Params};
 pub use rhs::{accelerations, collar_kinetic_energy, total_energy, Rates, WallContact};
-pub use simulate::{derivative, simulate, ContactMode, ModelEvent, Signals, Simulation, Summary};
+pub use simulate::{
+    derivative, simulate, simulate_formation, simulate_summary, ContactMode, ModelEvent,
+    RunSummary, Signals, Simulation, Summary,
+};
 pub use state::{to_internal, to_public, State, PUBLIC_NAMES};
 
 /// Errors of the drillstring model.
@@ -56,6 +62,18 @@ pub enum ModelError {
         /// The allowed range, in words.
         allowed: &'static str,
     },
+    /// A field of a formation layer ([`Layer`]) is outside its allowed range.
+    #[error("invalid formation layer {layer} `{field}` = {value}: must be {allowed}")]
+    InvalidLayer {
+        /// Layer index (0 = top).
+        layer: usize,
+        /// Field name, as spelled in [`Layer`].
+        field: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The allowed range, in words.
+        allowed: &'static str,
+    },
     /// The integration failed; [`SolveError::time`] gives the time of the failure.
     #[error("integration failed: {0}")]
     Solve(#[from] SolveError),
@@ -67,6 +85,23 @@ impl ModelError {
         match self {
             ModelError::Solve(e) => e.time(),
             _ => None,
+        }
+    }
+
+    /// A short machine-readable name: `invalid_config` for parameters, options and layers;
+    /// for integration failures `step_size_too_small`, `too_many_steps`,
+    /// `event_accumulation`, `non_finite` or `invalid_input`.
+    pub fn kind(&self) -> &'static str {
+        use crate::integrate::SolveError as S;
+        match self {
+            ModelError::InvalidParameter { .. }
+            | ModelError::InvalidOption { .. }
+            | ModelError::InvalidLayer { .. } => "invalid_config",
+            ModelError::Solve(S::StepSizeTooSmall { .. }) => "step_size_too_small",
+            ModelError::Solve(S::TooManySteps { .. }) => "too_many_steps",
+            ModelError::Solve(S::EventAccumulation { .. }) => "event_accumulation",
+            ModelError::Solve(S::NonFinite { .. }) => "non_finite",
+            ModelError::Solve(_) => "invalid_input",
         }
     }
 }

@@ -6,6 +6,7 @@ use nalgebra::SVector;
 use crate::integrate::{self, Direction, Jump, Options, Stats, System};
 
 use super::bit;
+use super::formation::{Formation, Interface};
 use super::rhs::{accelerations, WallContact};
 use super::state::{idx, to_internal, to_public, State};
 use super::wall;
@@ -24,7 +25,9 @@ pub const EV_LEAVE: usize = 2;
 pub const EV_SLIP: usize = 3;
 /// Event index: sliding stops, g = σ v_s − v_stick (sliding).
 pub const EV_STICK: usize = 4;
-const N_EVENTS: usize = 5;
+/// Event index: the bit reaches the next formation interface, g = t − t_k (layered formation).
+pub const EV_LAYER: usize = 5;
+const N_EVENTS: usize = 6;
 /// Relative distance inside the wall at which free flight restarts after an impact or a
 /// departure from the wall.
 const INSIDE: f64 = 1e-9;
@@ -89,6 +92,13 @@ pub enum ModelEvent {
         /// Mode after.
         to: ContactMode,
     },
+    /// The bit enters formation layer `layer` ([`Formation::Layered`]).
+    LayerChange {
+        /// Time, s.
+        t: f64,
+        /// Index of the layer entered (0 = top).
+        layer: usize,
+    },
 }
 
 impl ModelEvent {
@@ -98,7 +108,8 @@ impl ModelEvent {
             ModelEvent::Impact { t, .. }
             | ModelEvent::LiftOff { t }
             | ModelEvent::TouchDown { t }
-            | ModelEvent::ContactMode { t, .. } => t,
+            | ModelEvent::ContactMode { t, .. }
+            | ModelEvent::LayerChange { t, .. } => t,
         }
     }
 }
@@ -118,6 +129,31 @@ pub struct Drillstring {
     pub frictionless_fallbacks: usize,
     /// Largest r − c seen at impacts and mode switches (tunnelling diagnostic), m.
     pub max_overshoot: f64,
+    /// Formation interfaces still ahead and behind ([`Formation::interfaces`]).
+    interfaces: Vec<Interface>,
+    /// Index into `interfaces` of the next interface.
+    next_interface: usize,
+    /// Index of the layer the bit is in (0 for a homogeneous formation).
+    pub layer: usize,
+    /// Whether events are stored in `log` (false: only counted, O(1) memory).
+    pub keep_log: bool,
+    /// Events counted so far (also when `keep_log` is false).
+    pub counts: EventCounts,
+}
+
+/// Numbers of logged events by kind.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EventCounts {
+    /// Collar/wall impacts.
+    pub impacts: usize,
+    /// Lift-offs of the bit.
+    pub lift_offs: usize,
+    /// Touchdowns of the bit.
+    pub touch_downs: usize,
+    /// Contact-mode changes.
+    pub contact_modes: usize,
+    /// Formation layer changes.
+    pub layer_changes: usize,
 }
 
 impl Drillstring {
@@ -130,7 +166,87 @@ impl Drillstring {
             recent_impacts: Vec::with_capacity(model.options.contact.chatter_impacts),
             frictionless_fallbacks: 0,
             max_overshoot: 0.0,
+            interfaces: Vec::new(),
+            next_interface: 0,
+            layer: 0,
+            keep_log: true,
+            counts: EventCounts::default(),
         }
+    }
+
+    /// A system drilling `formation`: validates it against `params`, builds the model with the
+    /// properties of the top layer (so x(0) and F̄ of Eq. 8 use its k_c) and schedules the
+    /// interfaces.
+    pub fn with_formation(
+        params: &Params,
+        options: &ModelOptions,
+        formation: &Formation,
+    ) -> Result<Self, ModelError> {
+        formation.validate(params)?;
+        let model = Model::new(formation.initial_params(params), *options)?;
+        let mut sys = Self::new(model);
+        sys.interfaces = formation.interfaces(params);
+        Ok(sys)
+    }
+
+    /// Logs an event (stored only when `keep_log`), counting it by kind.
+    fn note(&mut self, e: ModelEvent) {
+        let c = &mut self.counts;
+        match e {
+            ModelEvent::Impact { .. } => c.impacts += 1,
+            ModelEvent::LiftOff { .. } => c.lift_offs += 1,
+            ModelEvent::TouchDown { .. } => c.touch_downs += 1,
+            ModelEvent::ContactMode { .. } => c.contact_modes += 1,
+            ModelEvent::LayerChange { .. } => c.layer_changes += 1,
+        }
+        if self.keep_log {
+            self.log.push(e);
+        }
+    }
+
+    /// Whether the bit is on bottom (x ≥ s(φ)) for the current layer.
+    fn on_bottom(&self, y: &State) -> bool {
+        y[idx::AX] >= bit::surface(&self.model.params, y[idx::PHI])
+    }
+
+    /// The bit crosses a formation interface: switch the layer, and log the consequences
+    /// (see `formation.rs`).
+    fn enter_layer(&mut self, t: f64, y: &mut State) -> Jump {
+        let Some(next) = self.interfaces.get(self.next_interface).copied() else {
+            return Jump::Continue;
+        };
+        let was_on = self.on_bottom(y);
+        self.model.set_layer(&next.props);
+        self.next_interface += 1;
+        self.layer = next.layer;
+        self.note(ModelEvent::LayerChange {
+            t,
+            layer: next.layer,
+        });
+        let now_on = self.on_bottom(y);
+        if self.model.options.bit_contact && was_on != now_on {
+            self.note(if now_on {
+                ModelEvent::TouchDown { t }
+            } else {
+                ModelEvent::LiftOff { t }
+            });
+        }
+        if matches!(
+            (self.model.options.wall_model, self.wall),
+            (
+                WallModel::Impact,
+                WallContact::Rolling | WallContact::Sliding { .. }
+            )
+        ) {
+            // The TOB changed, and with it the constraint forces: re-choose the mode.
+            let v_c = self.voltage(t, y);
+            let stick = self.model.options.contact.stick_velocity;
+            match wall::choose_contact(&self.model, t, y, v_c, 2.0 * stick) {
+                Some(mode) => self.set_mode(t, mode),
+                None => return self.leave_wall(t, y),
+            }
+        }
+        Jump::Continue
     }
 
     /// The contact the right-hand side uses in the current mode. A wrapper system with more
@@ -173,7 +289,7 @@ impl Drillstring {
         self.wall = to;
         let to = mode_of(to);
         if from != to {
-            self.log.push(ModelEvent::ContactMode { t, from, to });
+            self.note(ModelEvent::ContactMode { t, from, to });
         }
     }
 
@@ -222,7 +338,7 @@ impl Drillstring {
         if imp.frictionless_fallback {
             self.frictionless_fallbacks += 1;
         }
-        self.log.push(ModelEvent::Impact {
+        self.note(ModelEvent::Impact {
             t,
             approach_velocity: imp.approach_velocity,
             p_r: imp.p_r,
@@ -286,6 +402,10 @@ impl System<11> for Drillstring {
         g[EV_LEAVE] = 1.0;
         g[EV_SLIP] = -1.0;
         g[EV_STICK] = 1.0;
+        g[EV_LAYER] = match self.interfaces.get(self.next_interface) {
+            Some(i) => t - i.t,
+            None => -1.0,
+        };
         // The wall forces do not depend on V_c (it only enters Eq. 5), so the event functions
         // do not evaluate the controller.
         match self.wall {
@@ -312,7 +432,7 @@ impl System<11> for Drillstring {
                 _ => Direction::Rising,
             },
             EV_LEAVE => Direction::Falling,
-            EV_SLIP => Direction::Rising,
+            EV_SLIP | EV_LAYER => Direction::Rising,
             _ => Direction::Falling,
         }
     }
@@ -328,7 +448,7 @@ impl System<11> for Drillstring {
                 } else {
                     y[idx::AX] >= bit::surface(p, phi)
                 };
-                self.log.push(if on {
+                self.note(if on {
                     ModelEvent::TouchDown { t }
                 } else {
                     ModelEvent::LiftOff { t }
@@ -343,12 +463,13 @@ impl System<11> for Drillstring {
                     } else {
                         (ContactMode::Compliant, ContactMode::Free)
                     };
-                    self.log.push(ModelEvent::ContactMode { t, from, to });
+                    self.note(ModelEvent::ContactMode { t, from, to });
                     Jump::Continue
                 }
                 _ => self.wall_hit(t, y),
             },
             EV_LEAVE => self.leave_wall(t, y),
+            EV_LAYER => self.enter_layer(t, y),
             EV_SLIP => {
                 let v_c = self.voltage(t, y);
                 let f = accelerations(&self.model, t, y, v_c, WallContact::Rolling);
@@ -398,6 +519,9 @@ pub struct Signals {
     pub wall_force: Vec<f64>,
     /// Contact mode code ([`ContactMode::code`]).
     pub contact_mode: Vec<u8>,
+    /// Bit speed estimated by the observer, ω_d + ẑ_4, rad/s (`observer::simulate_observed`);
+    /// empty for the other controllers.
+    pub bit_speed_estimate: Vec<f64>,
 }
 
 /// Run summary, computed from the output samples.
@@ -465,16 +589,9 @@ pub fn output_times(t_end: f64, dt: f64) -> Vec<f64> {
     t
 }
 
-/// Runs the model: validates `params` and `opts` (an invalid configuration is an `Err`),
-/// integrates from the initial state of [`Model::initial_state`] to `opts.t_end` and returns
-/// the outputs. An integration failure is not an `Err`: the outputs up to the failure are
-/// returned with [`Simulation::failure`] set.
-pub fn simulate(params: &Params, opts: &ModelOptions) -> Result<Simulation, ModelError> {
-    let model = Model::new(*params, *opts)?;
-    let mut sys = Drillstring::new(model);
-    let y0 = model.initial_state();
-    let times = output_times(opts.t_end, opts.output_dt);
-    let mut iopts = Options::<11>::new(opts.rtol, opts.atol);
+/// Integrator options of a run (shared with wrapper systems of more states).
+pub(crate) fn integrator_options<const N: usize>(opts: &ModelOptions) -> Options<N> {
+    let mut iopts = Options::<N>::new(opts.rtol, opts.atol);
     iopts.max_step = opts.max_step;
     iopts.event_samples = opts.event_samples;
     iopts.max_steps = opts.max_steps;
@@ -482,98 +599,311 @@ pub fn simulate(params: &Params, opts: &ModelOptions) -> Result<Simulation, Mode
     // genuine Zeno sequence is caught by the chatter logic long before this.
     iopts.zeno_events = 1000;
     iopts.zeno_window = 1e-6;
+    iopts
+}
 
+/// Runs the model: validates `params` and `opts` (an invalid configuration is an `Err`),
+/// integrates from the initial state of [`Model::initial_state`] to `opts.t_end` and returns
+/// the outputs. An integration failure is not an `Err`: the outputs up to the failure are
+/// returned with [`Simulation::failure`] set. The formation is homogeneous (the paper); see
+/// [`simulate_formation`].
+pub fn simulate(params: &Params, opts: &ModelOptions) -> Result<Simulation, ModelError> {
+    simulate_formation(params, opts, &Formation::Homogeneous)
+}
+
+/// [`simulate`] drilling `formation` (layer changes are logged as
+/// [`ModelEvent::LayerChange`]).
+pub fn simulate_formation(
+    params: &Params,
+    opts: &ModelOptions,
+    formation: &Formation,
+) -> Result<Simulation, ModelError> {
+    let mut sys = Drillstring::with_formation(params, opts, formation)?;
+    let times = output_times(opts.t_end, opts.output_dt);
     let mut sim = Simulation {
-        f_bar: model.f_bar,
+        f_bar: sys.model.f_bar,
         ..Default::default()
     };
     let n = times.len();
     sim.t.reserve(n);
     sim.states.reserve(n);
+    let mut acc = SummaryAccumulator::new(n, params.omega_d);
     let result = {
         let sim = &mut sim;
-        integrate::solve(
-            &mut sys,
-            0.0,
-            y0,
-            opts.t_end,
-            &times,
-            &iopts,
-            &mut |s: &Drillstring, t, y| record(s, t, y, sim),
-        )
+        run(&mut sys, &times, &mut |s: &Drillstring, t, y| {
+            let sample = record(s, t, y, sim);
+            acc.push(&sample);
+        })
     };
     match result {
-        Ok(outcome) => sim.stats = outcome.stats,
+        Ok(stats) => sim.stats = stats,
         Err(e) => sim.failure = Some(ModelError::Solve(e)),
     }
     sim.events = std::mem::take(&mut sys.log);
     sim.frictionless_fallbacks = sys.frictionless_fallbacks;
-    sim.summary = summarise(&model, &sim);
+    sim.summary = acc.finish(&sys.counts);
     Ok(sim)
 }
 
-fn record(s: &Drillstring, t: f64, y: &State, sim: &mut Simulation) {
+/// A summary-only run: the [`Summary`] and counters of [`simulate_formation`], computed
+/// while integrating (the same samples on the `output_dt` grid, so the summary is identical),
+/// without storing outputs or the event log: memory is independent of the run length.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunSummary {
+    /// The summary, as [`Simulation::summary`].
+    pub summary: Summary,
+    /// Integrator statistics (zero if the integration failed).
+    pub stats: Stats,
+    /// F̄ of Eq. 8, N.
+    pub f_bar: f64,
+    /// Impacts that fell back to the frictionless map.
+    pub frictionless_fallbacks: usize,
+    /// Events by kind.
+    pub counts: EventCounts,
+    /// Layer the bit is in at the end (0 for a homogeneous formation).
+    pub final_layer: usize,
+    /// Last output time reached, s (`t_end` unless the integration failed).
+    pub t_reached: f64,
+    /// `None` if the run reached `t_end`; otherwise why and when it stopped.
+    pub failure: Option<ModelError>,
+}
+
+/// Runs `formation` like [`simulate_formation`] but keeps only the summary ([`RunSummary`]).
+/// `Err` only for an invalid configuration.
+pub fn simulate_summary(
+    params: &Params,
+    opts: &ModelOptions,
+    formation: &Formation,
+) -> Result<RunSummary, ModelError> {
+    let mut sys = Drillstring::with_formation(params, opts, formation)?;
+    sys.keep_log = false;
+    let times = output_times(opts.t_end, opts.output_dt);
+    let mut acc = SummaryAccumulator::new(times.len(), params.omega_d);
+    let result = run(&mut sys, &times, &mut |s: &Drillstring, t, y| {
+        acc.push(&sample(s, t, y));
+    });
+    let mut out = RunSummary {
+        f_bar: sys.model.f_bar,
+        frictionless_fallbacks: sys.frictionless_fallbacks,
+        counts: sys.counts,
+        final_layer: sys.layer,
+        t_reached: acc.t_last,
+        ..Default::default()
+    };
+    match result {
+        Ok(stats) => out.stats = stats,
+        Err(e) => out.failure = Some(ModelError::Solve(e)),
+    }
+    out.summary = acc.finish(&sys.counts);
+    Ok(out)
+}
+
+/// Integrates `sys` from its initial state to `t_end` with the run's integrator options.
+fn run(
+    sys: &mut Drillstring,
+    times: &[f64],
+    out: &mut dyn FnMut(&Drillstring, f64, &State),
+) -> Result<Stats, integrate::SolveError> {
+    let opts = sys.model.options;
+    let y0 = sys.model.initial_state();
+    let iopts = integrator_options::<11>(&opts);
+    integrate::solve(sys, 0.0, y0, opts.t_end, times, &iopts, out).map(|o| o.stats)
+}
+
+/// The quantities of one output sample that the summary uses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    /// Time, s.
+    pub t: f64,
+    /// WOB, N.
+    pub wob: f64,
+    /// Bit speed, rad/s.
+    pub bit_speed: f64,
+    /// Table speed, rad/s.
+    pub table_speed: f64,
+    /// Top torque, N m.
+    pub top_torque: f64,
+    /// Lateral displacement r, m.
+    pub lateral_r: f64,
+    /// Contact-mode code.
+    pub contact_mode: u8,
+}
+
+fn sample(s: &Drillstring, t: f64, y: &State) -> Sample {
     let m = &s.model;
-    let v_c = s.voltage(t, y);
+    let f = accelerations(m, t, y, s.voltage(t, y), s.contact());
+    Sample {
+        t,
+        wob: f.wob,
+        bit_speed: y[idx::PHI_DOT],
+        table_speed: y[idx::PHI_RT_DOT],
+        top_torque: m.derived.k_t * (y[idx::PHI_RT] - y[idx::PHI]),
+        lateral_r: y[idx::X].hypot(y[idx::Y]),
+        contact_mode: s.mode(y).code(),
+    }
+}
+
+fn record(s: &Drillstring, t: f64, y: &State, sim: &mut Simulation) -> Sample {
+    record_with(s, t, y, s.voltage(t, y), sim)
+}
+
+/// Appends the outputs at (t, y) with motor voltage `v_c` to `sim` (shared with wrapper
+/// systems that compute their own V_c) and returns the sample the summary uses.
+pub(crate) fn record_with(
+    s: &Drillstring,
+    t: f64,
+    y: &State,
+    v_c: f64,
+    sim: &mut Simulation,
+) -> Sample {
+    let m = &s.model;
     let f = accelerations(m, t, y, v_c, s.contact());
     let pubs = to_public(y);
     sim.t.push(t);
     sim.states.push(pubs);
+    let top_torque = m.derived.k_t * (y[idx::PHI_RT] - y[idx::PHI]);
+    let mode = s.mode(y).code();
     let g = &mut sim.signals;
     g.wob.push(f.wob);
     g.tob.push(f.tob);
-    g.top_torque
-        .push(m.derived.k_t * (y[idx::PHI_RT] - y[idx::PHI]));
+    g.top_torque.push(top_torque);
     g.v_c.push(v_c);
     g.current.push(y[idx::CURRENT]);
     g.bit_speed.push(y[idx::PHI_DOT]);
     g.table_speed.push(y[idx::PHI_RT_DOT]);
     g.lateral_r.push(pubs[0]);
     g.wall_force.push(f.f_r);
-    g.contact_mode.push(s.mode(y).code());
+    g.contact_mode.push(mode);
+    Sample {
+        t,
+        wob: f.wob,
+        bit_speed: y[idx::PHI_DOT],
+        table_speed: y[idx::PHI_RT_DOT],
+        top_torque,
+        lateral_r: pubs[0],
+        contact_mode: mode,
+    }
 }
 
-fn summarise(model: &Model, sim: &Simulation) -> Summary {
+/// The [`Summary`] of stored outputs (a wrapper system's run): the same as the streaming
+/// [`SummaryAccumulator`] over `sim`'s samples, with the event counts of `sim.events`.
+pub(crate) fn summarise(model: &Model, sim: &Simulation) -> Summary {
     let g = &sim.signals;
-    let n = sim.t.len();
-    if n == 0 {
-        return Summary::default();
+    let mut acc = SummaryAccumulator::new(sim.t.len(), model.params.omega_d);
+    for (i, &t) in sim.t.iter().enumerate() {
+        acc.push(&Sample {
+            t,
+            wob: g.wob[i],
+            bit_speed: g.bit_speed[i],
+            table_speed: g.table_speed[i],
+            top_torque: g.top_torque[i],
+            lateral_r: g.lateral_r[i],
+            contact_mode: g.contact_mode[i],
+        });
     }
-    let nf = n as f64;
-    let frac = |pred: &dyn Fn(usize) -> bool| (0..n).filter(|&i| pred(i)).count() as f64 / nf;
-    let half = n / 2;
-    let last = n - half;
-    let mean_last = |v: &[f64]| v[half..].iter().sum::<f64>() / last.max(1) as f64;
-    Summary {
-        peak_bit_speed: g
-            .bit_speed
-            .iter()
-            .copied()
-            .fold(f64::NEG_INFINITY, f64::max),
-        min_bit_speed: g.bit_speed.iter().copied().fold(f64::INFINITY, f64::min),
-        stick_fraction: frac(&|i| g.bit_speed[i].abs() < STICK_SPEED),
-        off_bottom_fraction: frac(&|i| g.wob[i] == 0.0),
-        n_impacts: sim
-            .events
-            .iter()
-            .filter(|e| matches!(e, ModelEvent::Impact { .. }))
-            .count(),
-        n_lift_offs: sim
-            .events
-            .iter()
-            .filter(|e| matches!(e, ModelEvent::LiftOff { .. }))
-            .count(),
-        peak_lateral: g.lateral_r.iter().copied().fold(0.0, f64::max),
-        rms_top_torque: (g.top_torque.iter().map(|v| v * v).sum::<f64>() / nf).sqrt(),
-        peak_top_torque: g.top_torque.iter().map(|v| v.abs()).fold(0.0, f64::max),
-        mean_wob_last_half: mean_last(&g.wob),
-        mean_bit_speed_last_half: mean_last(&g.bit_speed),
-        max_table_speed_deviation: g
-            .table_speed
-            .iter()
-            .map(|w| (w - model.params.omega_d).abs())
-            .fold(0.0, f64::max),
-        wall_contact_fraction: frac(&|i| g.contact_mode[i] != 0),
+    let mut counts = EventCounts::default();
+    for e in &sim.events {
+        match e {
+            ModelEvent::Impact { .. } => counts.impacts += 1,
+            ModelEvent::LiftOff { .. } => counts.lift_offs += 1,
+            ModelEvent::TouchDown { .. } => counts.touch_downs += 1,
+            ModelEvent::ContactMode { .. } => counts.contact_modes += 1,
+            ModelEvent::LayerChange { .. } => counts.layer_changes += 1,
+        }
+    }
+    acc.finish(&counts)
+}
+
+/// The [`Summary`] computed one sample at a time (O(1) memory). "Second half" means the
+/// samples with index ≥ n/2 of the `n` planned output times (t ≥ t_end/2 on the grid);
+/// fractions and the RMS are over the samples reached.
+#[derive(Clone, Copy, Debug)]
+pub struct SummaryAccumulator {
+    half: usize,
+    omega_d: f64,
+    n: usize,
+    t_last: f64,
+    peak_bit_speed: f64,
+    min_bit_speed: f64,
+    n_stick: usize,
+    n_off_bottom: usize,
+    peak_lateral: f64,
+    sum_top_torque_sq: f64,
+    peak_top_torque: f64,
+    sum_wob_last: f64,
+    sum_bit_speed_last: f64,
+    n_last: usize,
+    max_table_dev: f64,
+    n_wall: usize,
+}
+
+impl SummaryAccumulator {
+    /// An empty accumulator for a run with `n_planned` output times at rotary speed
+    /// `omega_d`.
+    pub fn new(n_planned: usize, omega_d: f64) -> Self {
+        Self {
+            half: n_planned / 2,
+            omega_d,
+            n: 0,
+            t_last: 0.0,
+            peak_bit_speed: f64::NEG_INFINITY,
+            min_bit_speed: f64::INFINITY,
+            n_stick: 0,
+            n_off_bottom: 0,
+            peak_lateral: 0.0,
+            sum_top_torque_sq: 0.0,
+            peak_top_torque: 0.0,
+            sum_wob_last: 0.0,
+            sum_bit_speed_last: 0.0,
+            n_last: 0,
+            max_table_dev: 0.0,
+            n_wall: 0,
+        }
+    }
+
+    /// Adds one output sample.
+    pub fn push(&mut self, s: &Sample) {
+        self.t_last = s.t;
+        self.peak_bit_speed = self.peak_bit_speed.max(s.bit_speed);
+        self.min_bit_speed = self.min_bit_speed.min(s.bit_speed);
+        self.n_stick += usize::from(s.bit_speed.abs() < STICK_SPEED);
+        self.n_off_bottom += usize::from(s.wob == 0.0);
+        self.peak_lateral = self.peak_lateral.max(s.lateral_r);
+        self.sum_top_torque_sq += s.top_torque * s.top_torque;
+        self.peak_top_torque = self.peak_top_torque.max(s.top_torque.abs());
+        if self.n >= self.half {
+            self.sum_wob_last += s.wob;
+            self.sum_bit_speed_last += s.bit_speed;
+            self.n_last += 1;
+        }
+        self.max_table_dev = self.max_table_dev.max((s.table_speed - self.omega_d).abs());
+        self.n_wall += usize::from(s.contact_mode != 0);
+        self.n += 1;
+    }
+
+    /// The summary so far, with the event counts of the run. Means over the second half are
+    /// NaN if no sample of the second half was reached (a run that failed early).
+    pub fn finish(&self, counts: &EventCounts) -> Summary {
+        if self.n == 0 {
+            return Summary::default();
+        }
+        let nf = self.n as f64;
+        let last = self.n_last as f64;
+        Summary {
+            peak_bit_speed: self.peak_bit_speed,
+            min_bit_speed: self.min_bit_speed,
+            stick_fraction: self.n_stick as f64 / nf,
+            off_bottom_fraction: self.n_off_bottom as f64 / nf,
+            n_impacts: counts.impacts,
+            n_lift_offs: counts.lift_offs,
+            peak_lateral: self.peak_lateral,
+            rms_top_torque: (self.sum_top_torque_sq / nf).sqrt(),
+            peak_top_torque: self.peak_top_torque,
+            mean_wob_last_half: self.sum_wob_last / last,
+            mean_bit_speed_last_half: self.sum_bit_speed_last / last,
+            max_table_speed_deviation: self.max_table_dev,
+            wall_contact_fraction: self.n_wall as f64 / nf,
+        }
     }
 }
 

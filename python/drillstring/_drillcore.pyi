@@ -1,0 +1,117 @@
+"""Type stubs of the Rust extension ``drillstring._drillcore`` (crate ``drillcore-py``).
+
+Every function takes the flat configuration dict of ``Config.to_core_dict()``: keys
+``"<section>.<field>"`` (``params.*``, ``controller.*``, ``wall.*``, ``solver.*``, ``run.*``,
+``model.*``); missing keys take their defaults (Table 1, Rust ``ModelOptions``). Bad keys or
+values raise ``drillstring.errors.ConfigError`` (a ``ValueError``) or ``ConfigTypeError`` (also
+a ``TypeError``) naming the key.
+
+Layered formation in the flat dict (optional; read by ``simulate`` and as the default formation
+of ``simulate_batch``): ``formation.<field>`` for ``field`` in ``thickness, k_c, s_0, mu, zeta,
+n_b, c_1, c_2``, each a ``list[float]`` with one entry per layer, top first.
+``formation.thickness`` (m, > 0, ``inf`` allowed) defines the layers; a missing key or a NaN entry
+takes the ``params.<field>`` value. The bit starts at the top of layer 0 at t = 0 and advances
+at the ROP of its layer (Eq. 13 with the layer's c_1, c_2 and the applied F_0, omega_d), so
+layer k is entered at t_k = t_{k-1} + thickness_{k-1} / ROP_{k-1}; the last layer extends to
+infinite depth. At an interface k_c, s_0, mu, zeta, n_b, ROP and delta_c switch (the WOB jumps
+with k_c; F-bar of Eq. 8 stays: the applied hook load is unchanged); the event log records
+``"layer_change"`` with the layer index. Errors in a layer name it: ``ConfigError`` with
+``field = "formation.k_c[1]"`` (``simulate``), ``failure_kind = "invalid_config"`` with the
+message "invalid formation layer 1 `k_c` = ..." (``simulate_batch``).
+"""
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+def simulate(config: dict[str, Any]) -> dict[str, Any]:
+    """One run. Returns ``t`` (n,), ``states`` (n, 11) in ``state_names`` order,
+    ``signals`` (dict of (n,) arrays), ``events`` (columnar dict: ``kind`` in ``"impact",
+    "lift_off", "touch_down", "contact_mode", "layer_change"``, ``t``, ``approach_velocity``,
+    ``p_r``, ``p_theta``, ``rolling``, ``from``, ``to``, ``layer``; entries that do not apply are
+    NaN / None), ``stats``, ``summary``, ``f_bar`` and ``failure`` (None or a dict ``kind``,
+    ``t``, ``message``). Honors the ``formation.*`` keys."""
+
+def derivative(config: dict[str, Any], t: float, state: FloatArray) -> FloatArray: ...
+def derivatives(config: dict[str, Any], t: FloatArray, states: FloatArray) -> FloatArray: ...
+def initial_state(config: dict[str, Any]) -> tuple[FloatArray, float]: ...
+def derived(config: dict[str, Any]) -> dict[str, float]: ...
+
+def simulate_batch(
+    base: dict[str, Any],
+    overrides: dict[str, npt.ArrayLike],
+    threads: int = 0,
+    formation: list[dict[str, float]] | dict[str, npt.ArrayLike] | None = None,
+) -> dict[str, Any]:
+    """Run many summary-only cases in parallel (rayon, GIL released).
+
+    Parameters
+    ----------
+    base : dict
+        The flat core dict shared by all cases (may contain ``formation.*`` keys, the default
+        formation of every case).
+    overrides : dict[str, array_like]
+        Flat key -> float array of shape ``(n_cases,)``, the per-case value of that key.
+        Allowed keys: ``params.<any Params field>`` (e.g. ``"params.k_c"``, ``"params.f_0"``,
+        ``"params.omega_d"``, ``"params.mu"``); ``run.t_end``, ``run.dt``, ``run.r0``;
+        ``solver.rtol``, ``solver.atol``, ``solver.max_step``; ``wall.rest_threshold``;
+        ``controller.k1`` .. ``k5`` (base ``controller.kind = "lqr"``), ``controller.kp``,
+        ``controller.ki`` (``"pi"`` or ``"torque_feedback"``), ``controller.kt``
+        (``"torque_feedback"``); ``wall.k_w``, ``wall.c_w``, ``wall.v_eps`` (base
+        ``wall.model = "compliant"``). An unknown or inapplicable key raises ``ConfigError``;
+        arrays of different lengths raise ``ValueError``.
+    threads : int
+        Worker threads (a thread pool built for this call). 0: rayon's default (available
+        parallelism, or ``RAYON_NUM_THREADS``). Results do not depend on it (bitwise).
+    formation : None, list of dict, or dict of arrays
+        Per-case layered formation; None: the base dict's (homogeneous unless it has
+        ``formation.*`` keys).
+
+        * ``list[dict]``: the same layers for every case, top first; each dict has
+          ``"thickness"`` (required) and any of ``"k_c", "s_0", "mu", "zeta", "n_b", "c_1",
+          "c_2"``; a missing field takes the case's ``params.<field>`` (after overrides).
+        * ``dict[str, array]``: keys among ``"thickness", "k_c", "s_0", "mu", "zeta", "n_b",
+          "c_1", "c_2"``, each of shape ``(n_cases, n_layers)`` (or ``(n_layers,)``: the same
+          for every case), all of one shape. Row i gives case i's layers: they are the leading
+          entries with non-NaN thickness (NaN thickness is padding: the layers end at the first
+          NaN; a row of NaN is the homogeneous formation of the case's params). A NaN property
+          takes the case's ``params.<field>``. ``"thickness"`` is required.
+
+        The number of cases is the common length of the override arrays and of the first axis
+        of a 2-D formation; with neither, one case (the base).
+
+    Returns
+    -------
+    dict[str, ndarray | list[str]]
+        Columns of length ``n_cases``, in input order:
+
+        * float64, the run summary (as ``simulate(...)["summary"]``, sampled on the ``run.dt``
+          grid): ``peak_bit_speed``, ``min_bit_speed``, ``stick_fraction``,
+          ``off_bottom_fraction``, ``peak_lateral``, ``rms_top_torque``, ``peak_top_torque``,
+          ``mean_wob_last_half``, ``mean_bit_speed_last_half``,
+          ``max_table_speed_deviation``, ``wall_contact_fraction``; plus ``f_bar`` (N) and
+          ``t_reached`` (last output time reached, s);
+        * int64: ``n_impacts``, ``n_lift_offs``, ``n_touch_downs``,
+          ``n_contact_mode_changes``, ``final_layer`` (layer index at the end, 0 if
+          homogeneous), ``n_rhs``, ``n_accepted``, ``n_rejected``, ``n_events``,
+          ``frictionless_fallbacks``;
+        * bool: ``ok`` (ran to ``t_end``), ``stiff``;
+        * ``failure_kind`` (list[str]): ``""`` when ok, else ``"invalid_config"``,
+          ``"step_size_too_small"``, ``"too_many_steps"``, ``"event_accumulation"``,
+          ``"non_finite"``, ``"invalid_input"`` or ``"panic"``;
+        * ``failure_t`` (float64): failure time, NaN when ok or not an integration failure;
+        * ``failure_message`` (list[str]): ``""`` when ok.
+
+        A case with an invalid configuration (e.g. ``params.k_c`` <= 0, a bad layer) did not
+        run: its float metrics are NaN, its counters 0. A case whose integration failed has the
+        summary of the run up to the failure (``t_reached``) and zero integrator counters
+        (``n_rhs``, ``n_accepted``, ``n_rejected``, ``n_events``); mask with ``ok``.
+        "Second half" means t >= t_end / 2 on the output grid (NaN if never reached).
+    """

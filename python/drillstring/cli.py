@@ -1,0 +1,731 @@
+"""The ``drillstring`` command line.
+
+Exit codes (for scripts):
+
+== =====================================================================================
+0  success
+1  unexpected internal error (a bug; ``--debug`` shows the traceback)
+2  bad usage or configuration: unknown option, missing/unreadable file, TOML syntax,
+   a value out of range or an unknown key (one line on stderr naming the field)
+3  an integration did not reach its end time (time and cause on stderr; the summary up to
+   the failure is still printed and the figures still written)
+== =====================================================================================
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+import time
+import traceback
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import Config, load, preset
+from .errors import ConfigError
+
+__all__ = ["main", "EXIT_OK", "EXIT_ERROR", "EXIT_USAGE", "EXIT_FAILURE"]
+
+EXIT_OK = 0
+EXIT_ERROR = 1
+EXIT_USAGE = 2
+EXIT_FAILURE = 3
+
+PRESETS = ("paper", "paper_open_loop", "paper_closed_loop")
+
+_PROG = "drillstring"
+
+_EPILOG = f"""\
+examples:
+  drillstring paper --out out/paper          the paper's open- and closed-loop cases + figures
+  drillstring simulate examples/paper_closed_loop.toml --plot figs/ --out run.parquet
+  drillstring simulate paper --t-end 10      a preset instead of a file
+  drillstring lqr paper                      LQR gains vs Table 1, closed-loop eigenvalues
+  drillstring info my_rig.toml               Appendix A quantities, critical frequencies
+  drillstring compare --paper --out cmp/     open loop, PI, torque feedback, LQR, LQR+observer
+  drillstring compare a.toml b.toml          any configurations side by side
+
+CONFIG is a TOML file (see examples/) or a preset: {", ".join(PRESETS)}.
+
+exit codes: 0 ok, 2 bad usage or configuration, 3 integration failure, 1 internal error.
+"""
+
+
+class _UsageError(Exception):
+    """A bad command line or output path: exit code 2 with this message."""
+
+
+# --- helpers ------------------------------------------------------------------------------------
+
+
+def _config(arg: str) -> Config:
+    """A preset name or a TOML file."""
+    if arg in PRESETS and not Path(arg).is_file():
+        return preset(arg)
+    path = Path(arg)
+    if not path.exists():
+        raise ConfigError(
+            f"no configuration file {arg!r} (CONFIG is a TOML file or one of the presets"
+            f" {', '.join(PRESETS)})"
+        )
+    if path.is_dir():
+        raise ConfigError(f"{arg!r} is a directory, not a configuration file")
+    return load(path)
+
+
+def _with_t_end(cfg: Config, t_end: float | None) -> Config:
+    if t_end is None:
+        return cfg
+    try:
+        run = dataclasses.replace(cfg.run, t_end=t_end, dt=min(cfg.run.dt, t_end))
+    except ConfigError as exc:
+        raise exc.with_prefix("--t-end (run)") from None
+    return dataclasses.replace(cfg, run=run)
+
+
+def _formats(text: str) -> list[str]:
+    formats = [f.strip().lower().lstrip(".") for f in text.split(",") if f.strip()]
+    allowed = ("png", "pdf", "svg")
+    bad = [f for f in formats if f not in allowed]
+    if bad or not formats:
+        raise argparse.ArgumentTypeError(
+            f"unsupported figure format {','.join(bad) or text!r}: allowed a comma-separated"
+            f" list of {', '.join(allowed)}"
+        )
+    return formats
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text!r}")
+    return value
+
+
+def _fmt(value: Any) -> str:
+    """A number for a table: 5 significant digits, no exponent between 1e-3 and 1e7."""
+    if value is None:
+        return "-"
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "no"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        if math.isnan(v):
+            return "-"
+        if v == 0.0:
+            return "0"
+        if v.is_integer() and abs(v) < 1e7:
+            return str(int(v))
+        if 1e-3 <= abs(v) < 1e7:
+            return np.format_float_positional(
+                v, precision=5, unique=False, fractional=False, trim="-"
+            )
+        return f"{v:.3e}"
+    return str(value)
+
+
+def _table(rows: Sequence[Sequence[str]], header: Sequence[str], align: str = "") -> str:
+    """A plain-text table; ``align`` has one letter per column, ``l`` or ``r`` (default: the
+    first column left, the others right)."""
+    ncol = len(header)
+    align = (align or "l" + "r" * (ncol - 1)).ljust(ncol, "r")
+    widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(ncol)]
+
+    def line(cells: Sequence[str], head: bool = False) -> str:
+        out = []
+        for c, w, a in zip(cells, widths, align, strict=True):
+            out.append(str(c).ljust(w) if a == "l" or head else str(c).rjust(w))
+        return "  ".join(out).rstrip()
+
+    lines = [line(header, head=True), "  ".join("-" * w for w in widths)]
+    lines += [line(row) for row in rows]
+    return "\n".join(lines)
+
+
+class _Progress:
+    def __init__(self, quiet: bool) -> None:
+        self.quiet = quiet
+
+    def __call__(self, message: str) -> None:
+        if not self.quiet:
+            print(message, file=sys.stderr, flush=True)
+
+
+def _write_figures(write, what: str, progress: _Progress) -> Any:
+    """Run ``write()`` (which saves figures), mapping OS errors to a usage error."""
+    start = time.perf_counter()
+    try:
+        out = write()
+    except OSError as exc:
+        raise _UsageError(f"cannot write {what}: {exc.strerror or exc}") from None
+    progress(f"wrote {what} ({time.perf_counter() - start:.1f} s)")
+    return out
+
+
+def _failure_line(label: str, res) -> str:
+    f = res.failure
+    message = str(f["message"]).removeprefix("integration failed: ")
+    return f"{label}: integration failed at t = {f['t']:.6g} s ({f['kind']}): {message}"
+
+
+# --- simulate -----------------------------------------------------------------------------------
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    import drillstring as ds
+
+    from . import plot
+    from .compare import METRIC_UNITS, summary_table
+
+    cfg = _with_t_end(_config(args.config), args.t_end)
+    start = time.perf_counter()
+    res = ds.simulate(cfg)
+    elapsed = time.perf_counter() - start
+    table = summary_table({"run": res})
+    row = table.loc["run"]
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "config": args.config,
+                    "ok": res.ok,
+                    "failure": res.failure,
+                    "summary": {
+                        k: _jsonable(row[k]) for k in (*METRIC_UNITS, "stick_slip", "bit_bounce")
+                    },
+                    "stats": {k: _jsonable(v) for k, v in res.stats.items()},
+                    "elapsed_s": elapsed,
+                },
+                indent=2,
+            )
+        )
+    else:
+        print(f"{args.config}: {plot.case_title(cfg)}")
+        print(
+            f"t_end = {cfg.run.t_end:g} s, {len(res.t)} samples, {elapsed * 1e3:.0f} ms;"
+            f" {_stats_line(res)}"
+        )
+        print()
+        rows = [(m, _fmt(row[m]), METRIC_UNITS[m]) for m in METRIC_UNITS]
+        rows += [
+            ("stick_slip", _fmt(row["stick_slip"]), ""),
+            ("bit_bounce", _fmt(row["bit_bounce"]), ""),
+        ]
+        print(_table(rows, ("metric", "value", "unit"), "lrl"))
+        print(f"\nstatus: {row['status']}")
+    progress = _Progress(args.quiet or args.json)
+    if args.out is not None:
+        _write_figures(lambda: res.save(args.out), f"result {args.out}", progress)
+    if args.plot is not None:
+        _write_figures(
+            lambda: plot.plot_run(res, args.plot, formats=args.format, dpi=args.dpi),
+            f"figures to {args.plot}/",
+            progress,
+        )
+    if not res.ok:
+        print(f"{_PROG}: {_failure_line(args.config, res)}", file=sys.stderr)
+        return EXIT_FAILURE
+    return EXIT_OK
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return None if math.isnan(value) else float(value)
+    return value
+
+
+def _stats_line(res) -> str:
+    s = res.stats
+    return (
+        f"{s.get('n_accepted', 0)} steps ({s.get('n_rejected', 0)} rejected),"
+        f" {s.get('n_rhs', 0)} RHS evaluations, {len(res.events)} events"
+    )
+
+
+# --- lqr ----------------------------------------------------------------------------------------
+
+
+def _cmd_lqr(args: argparse.Namespace) -> int:
+    from .lqr import TABLE1_GAINS, TABLE1_Q, TABLE1_R, closed_loop_eigenvalues, design
+
+    cfg = _config(args.config)
+    q = tuple(args.q) if args.q is not None else TABLE1_Q
+    r = args.r if args.r is not None else TABLE1_R
+    if any(not math.isfinite(v) or v < 0 for v in q):
+        raise _UsageError(f"--q: weights must be finite and >= 0, got {list(q)}")
+    if not (math.isfinite(r) and r > 0):
+        raise _UsageError(f"--r: the input weight must be finite and > 0, got {r}")
+    try:
+        gains = design(cfg.params, q, r)
+    except ValueError as exc:
+        raise _UsageError(str(exc)) from None
+    p = cfg.params
+    print(f"{args.config}: LQR on the reduced model (Eqs. 18-20), ω_d = {p.omega_d:g} rad/s")
+    print(
+        "state z = (φ - φ_rt, φ_rt - ω_d t, dφ_rt/dt - ω_d, dφ/dt - ω_d, I),"
+        " u = V_c - K_m n ω_d = -K z (Eq. 21)"
+    )
+    print(
+        f"weights Q = diag({', '.join(f'{v:g}' for v in q)}), R = {r:g}"
+        + ("  (MODEL-NOTES)" if q == TABLE1_Q and r == TABLE1_R else "")
+    )
+    print()
+    units = ("V/rad", "V/rad", "V s/rad", "V s/rad", "V/A")
+    header = ["gain", "designed", "Table 1", "difference", "unit"]
+    configured = cfg.controller.gains
+    show_configured = configured is not None and tuple(configured) != TABLE1_GAINS
+    if show_configured:
+        header.insert(3, "configured")
+    rows = []
+    for i, (k, k1, u) in enumerate(zip(gains, TABLE1_GAINS, units, strict=True)):
+        row = [
+            f"K{i + 1}",
+            _fmt(float(k)),
+            _fmt(k1),
+            f"{round(100 * (k - k1) / abs(k1), 1) + 0.0:+.1f} %",
+            u,
+        ]
+        if show_configured:
+            row.insert(3, _fmt(configured[i]))
+        rows.append(row)
+    print(_table(rows, header, "l" + "r" * (len(header) - 2) + "l"))
+    worst = max(abs(k - k1) / abs(k1) for k, k1 in zip(gains, TABLE1_GAINS, strict=True))
+    print(f"\nlargest difference from Table 1: {100 * worst:.1f} %")
+    print("\nclosed-loop eigenvalues of the reduced model, 1/s:")
+    cases = [("designed", gains), ("Table 1", TABLE1_GAINS)]
+    if show_configured:
+        cases.append(("configured", configured))
+    for name, k in cases:
+        eig = np.sort_complex(closed_loop_eigenvalues(p, k))
+        stable = bool(np.all(eig.real < 0))
+        text = ", ".join(_complex(e) for e in eig)
+        verdict = "all in the left half-plane" if stable else "UNSTABLE"
+        print(f"  {name:<10} {text}  ({verdict})")
+    if args.toml:
+        print('\n[controller]\nkind = "lqr"')
+        print("gains = [" + ", ".join(f"{float(k):.6g}" for k in gains) + "]")
+    return EXIT_OK
+
+
+def _complex(z: complex) -> str:
+    if abs(z.imag) < 1e-9 * max(1.0, abs(z.real)):
+        return f"{z.real:.4g}"
+    return f"{z.real:.4g}{z.imag:+.4g}j"
+
+
+# --- info ---------------------------------------------------------------------------------------
+
+_DERIVED_UNITS = {
+    "I_A": ("m^4", "area moment of inertia of the collars"),
+    "I_p": ("m^4", "polar moment of inertia of the drill pipe"),
+    "G": ("Pa", "shear modulus E / (2 (1 + nu))"),
+    "J": ("kg m^2", "drillstring mass moment of inertia (A.1)"),
+    "m": ("kg", "effective mass of the collars (A.2)"),
+    "m_f": ("kg", "added fluid mass (A.3)"),
+    "k_0": ("N/m", "bending stiffness k at zero WOB and TOB (A.4)"),
+    "k_T": ("N m/rad", "torsional stiffness (A.5)"),
+    "c_h": ("N s^2/m^2", "hydrodynamic damping (A.6)"),
+    "c_v": ("N m s", "viscous damping (A.7)"),
+    "m_a": ("kg", "effective axial mass (A.8)"),
+    "k_a": ("N/m", "effective axial stiffness (A.9)"),
+    "clearance": ("m", "radial clearance (d_h - d_o) / 2"),
+    "R": ("m", "collar radius d_o / 2"),
+    "r_h": ("m", "bit radius d_h / 2"),
+    "rop": ("m/s", "rate of penetration (Eq. 13)"),
+    "delta_c": ("m", "depth of cut per revolution (Eq. 12)"),
+}
+
+#: Critical frequencies: core key -> (label, paper value in rad/s, Section 4).
+_FREQUENCIES = {
+    "omega_axial": ("axial", 3.97),
+    "omega_torsional": ("torsional", 1.3),
+    "omega_whirl": ("whirl (bending)", 6.65),
+    "omega_axial_in_contact": ("axial with the bit in contact", 26.3),
+}
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    import drillstring as ds
+
+    from . import plot
+    from .params import Params
+
+    cfg = _config(args.config)
+    d = ds.derived(cfg)
+    p = cfg.params
+    print(f"{args.config}: {plot.case_title(cfg)}")
+    print(
+        f"controller {cfg.controller.kind}, wall model {cfg.wall.model}, TOB model"
+        f" {cfg.model.tob_model}, t_end = {cfg.run.t_end:g} s, dt = {cfg.run.dt:g} s"
+    )
+    print("\nAppendix A and operating point:")
+    rows = []
+    for key, value in d.items():
+        if key in _FREQUENCIES:
+            continue
+        unit, meaning = _DERIVED_UNITS.get(key, ("", ""))
+        rows.append((key, _fmt(value), unit, meaning))
+    print(_table(rows, ("quantity", "value", "unit", "meaning"), "lrll"))
+    table1 = p == Params.table1()
+    print(f"\ncritical frequencies (rad/s), desired speed ω_d = {p.omega_d:g} rad/s:")
+    header = ["mode", "ω [rad/s]", "ω [rpm]", "ω_d / ω"]
+    if table1:
+        header.append("paper (Section 4)")
+    rows = []
+    for key, (label, paper_value) in _FREQUENCIES.items():
+        if key not in d:
+            continue
+        w = float(d[key])
+        row = [label, _fmt(w), _fmt(w * 60 / (2 * math.pi)), f"{p.omega_d / w:.2f}"]
+        if table1:
+            row.append(_fmt(paper_value))
+        rows.append(row)
+    print(_table(rows, header))
+    return EXIT_OK
+
+
+# --- paper and compare --------------------------------------------------------------------------
+
+
+def _print_comparison(table, file=None) -> None:
+    from .compare import METRIC_UNITS
+
+    file = file or sys.stdout
+    labels = list(table.index)
+    rows = [
+        (m, *(_fmt(table.loc[label, m]) for label in labels), METRIC_UNITS[m]) for m in METRIC_UNITS
+    ]
+    for extra in ("stick_slip", "bit_bounce"):
+        rows.append((extra, *(_fmt(table.loc[label, extra]) for label in labels), ""))
+    print(_table(rows, ("metric", *labels, "unit"), "l" + "r" * len(labels) + "l"), file=file)
+    for label in labels:
+        if table.loc[label, "status"] != "ok":
+            print(f"\n{label}: {table.loc[label, 'status']}", file=file)
+
+
+def _cmd_paper(args: argparse.Namespace) -> int:
+    from . import plot
+    from .compare import run_configs
+
+    progress = _Progress(args.quiet)
+    configs = {
+        "open loop": _with_t_end(preset("paper_open_loop"), args.t_end),
+        "LQR (Table 1 gains)": _with_t_end(preset("paper_closed_loop"), args.t_end),
+    }
+    cmp = run_configs(configs, progress)
+    print(f"The paper's Table 1 case, ω_d = 11.6 rad/s, F_0 = 100 kN, {_t_end(configs)} s:")
+    print("open loop = Figs. 2-6 (V_c = K_m n ω_d), LQR = Figs. 7-11 (Eq. 21, Table 1 gains)\n")
+    _print_comparison(cmp.table)
+    _verdicts(cmp.table)
+    if args.out is not None:
+        out = Path(args.out)
+        for label, sub in zip(configs, ("open_loop", "closed_loop"), strict=True):
+            res = cmp.results[label]
+            _write_figures(
+                lambda res=res, sub=sub: plot.plot_run(res, out / sub, args.format, dpi=args.dpi),
+                f"figures to {out / sub}/",
+                progress,
+            )
+        fig = plot.compare_figure(
+            cmp.results, title="Table 1: open loop (Figs. 2-6) vs LQR state feedback (Figs. 7-11)"
+        )
+        _write_figures(
+            lambda: plot.save_figures({"compare": fig}, out, args.format, dpi=args.dpi),
+            f"comparison figure to {out}/",
+            progress,
+        )
+    return _failures(cmp)
+
+
+def _t_end(configs) -> str:
+    values = {c.run.t_end for c in configs.values()}
+    return "/".join(f"{v:g}" for v in sorted(values))
+
+
+def _verdicts(table) -> None:
+    print()
+    for label in table.index:
+        row = table.loc[label]
+        if row["status"].startswith("not available"):
+            continue
+        stick = (
+            f"stick-slip (bit below 0.1 rad/s {100 * row['stick_fraction']:.1f} % of the time)"
+            if row["stick_slip"]
+            else "no stick-slip (bit never below 0.1 rad/s)"
+        )
+        stick += (
+            f", bit speed {row['min_bit_speed']:.2f} to {row['peak_bit_speed']:.1f} rad/s,"
+            f" std {row['bit_speed_std_last_half']:.2f} rad/s over the second half"
+        )
+        bounce = (
+            f"bit bounce ({int(row['n_lift_offs'])} lift-offs, off bottom"
+            f" {100 * row['off_bottom_fraction']:.1f} % of the time)"
+            if row["bit_bounce"]
+            else "no bit bounce"
+        )
+        impacts = int(row["n_impacts"])
+        print(
+            f"{label}: {stick}; {bounce}; {impacts} wall impact{'s' * (impacts != 1)};"
+            f" peak r = {100 * row['peak_lateral']:.1f} cm"
+        )
+
+
+def _failures(cmp) -> int:
+    failed = [label for label, res in cmp.results.items() if not res.ok]
+    for label in failed:
+        print(f"{_PROG}: {_failure_line(label, cmp.results[label])}", file=sys.stderr)
+    return EXIT_FAILURE if failed else EXIT_OK
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from . import plot
+    from .compare import compare_controllers, run_configs
+
+    progress = _Progress(args.quiet)
+    if args.paper and args.configs:
+        raise _UsageError("compare: give CONFIG files/presets or --paper, not both")
+    if not args.paper and not args.configs:
+        raise _UsageError("compare: give one or more CONFIG files/presets, or --paper")
+    if args.paper:
+        cmp = compare_controllers(t_end=args.t_end, progress=progress)
+        print(
+            f"Controller comparison on the Table 1 case, ω_d = 11.6 rad/s, F_0 = 100 kN,"
+            f" {args.t_end or 30:g} s, default gains\n"
+        )
+    else:
+        configs = {}
+        for arg in args.configs:
+            cfg = _with_t_end(_config(arg), args.t_end)
+            label = Path(arg).stem if arg not in PRESETS else arg
+            base, i = label, 2
+            while label in configs:
+                label, i = f"{base}#{i}", i + 1
+            configs[label] = cfg
+        cmp = run_configs(configs, progress)
+    _print_comparison(cmp.table)
+    _verdicts(cmp.table)
+    if args.out is not None:
+        out = Path(args.out)
+        if cmp.results:
+            fig = cmp.figure()
+            _write_figures(
+                lambda: plot.save_figures({"compare": fig}, out, args.format, dpi=args.dpi),
+                f"comparison figure to {out}/",
+                progress,
+            )
+        _write_figures(
+            lambda: _save_csv(cmp.table, out / "compare.csv"),
+            f"table to {out / 'compare.csv'}",
+            progress,
+        )
+    return _failures(cmp)
+
+
+def _save_csv(table, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    table.to_csv(path)
+
+
+# --- parser -------------------------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for documentation and tests)."""
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("-q", "--quiet", action="store_true", help="no progress messages on stderr")
+    common.add_argument(
+        "--debug", action="store_true", help="show the Python traceback of an internal error"
+    )
+    figures = argparse.ArgumentParser(add_help=False)
+    figures.add_argument(
+        "--format",
+        type=_formats,
+        default=["png"],
+        metavar="FMT[,FMT]",
+        help="figure formats: png, pdf, svg (default png)",
+    )
+    figures.add_argument(
+        "--dpi",
+        type=_positive_float,
+        default=110.0,
+        help="resolution of raster figures (default 110)",
+    )
+    t_end = argparse.ArgumentParser(add_help=False)
+    t_end.add_argument(
+        "--t-end",
+        type=_positive_float,
+        metavar="SECONDS",
+        help="simulated time, overriding run.t_end of the configuration",
+    )
+
+    parser = argparse.ArgumentParser(
+        prog=_PROG,
+        description="Coupled axial, lateral and torsional vibrations of an actively controlled"
+        " drillstring (the lumped model of 'Fully coupled vibrations of actively controlled"
+        " drillstrings', integrated in Rust).",
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    raw = argparse.RawDescriptionHelpFormatter
+
+    p = sub.add_parser(
+        "simulate",
+        parents=[common, figures, t_end],
+        formatter_class=raw,
+        help="run one configuration, print its summary",
+        description="Run one configuration and print its summary metrics and integrator"
+        " statistics. Exit code 3 (with the time and cause on stderr) if the integration did"
+        " not reach t_end; the summary of the part computed is still printed.",
+        epilog="examples:\n  drillstring simulate paper_closed_loop\n"
+        "  drillstring simulate examples/paper_open_loop.toml --plot figs/ --format png,pdf\n"
+        "  drillstring simulate my_rig.toml --out run.parquet --json",
+    )
+    p.add_argument("config", metavar="CONFIG", help=f"TOML file or preset ({', '.join(PRESETS)})")
+    p.add_argument(
+        "--plot",
+        metavar="DIR",
+        help="write the paper's figure set (speeds, wob, torque, axial, lateral,"
+        " overview) into DIR",
+    )
+    p.add_argument(
+        "--out",
+        metavar="RESULT.parquet",
+        help="save the result (time series, events, summary, config) as Parquet;"
+        " load it with drillstring.Result.load",
+    )
+    p.add_argument("--json", action="store_true", help="print the summary as JSON instead")
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser(
+        "lqr",
+        parents=[common],
+        formatter_class=raw,
+        help="design the LQR of Eq. 21, compare with Table 1",
+        description="Design the LQR state feedback of Eq. 21 on the reduced model (Eqs. 18-20)"
+        " for the configuration's parameters, with the MODEL-NOTES weights"
+        " Q = diag(50, 100, 75, 300, 1e-4), R = 1 unless given; print the gains against"
+        " Table 1 and the closed-loop eigenvalues.",
+        epilog="examples:\n  drillstring lqr paper\n"
+        "  drillstring lqr my_rig.toml --q 50 100 75 300 1e-4 --r 2 --toml",
+    )
+    p.add_argument("config", metavar="CONFIG", help=f"TOML file or preset ({', '.join(PRESETS)})")
+    p.add_argument(
+        "--q",
+        type=float,
+        nargs=5,
+        metavar=("Q1", "Q2", "Q3", "Q4", "Q5"),
+        help="diagonal state weights (default 50 100 75 300 1e-4)",
+    )
+    p.add_argument("--r", type=float, metavar="R", help="input weight, 1/V^2 (default 1)")
+    p.add_argument(
+        "--toml",
+        action="store_true",
+        help="also print a [controller] table with the designed gains",
+    )
+    p.set_defaults(func=_cmd_lqr)
+
+    p = sub.add_parser(
+        "info",
+        parents=[common],
+        formatter_class=raw,
+        help="derived parameters and critical frequencies",
+        description="Print the Appendix A lumped parameters, ROP and depth of cut, and the"
+        " critical frequencies (axial, torsional, whirl, axial in contact) against ω_d.",
+        epilog="example:\n  drillstring info examples/paper_open_loop.toml",
+    )
+    p.add_argument("config", metavar="CONFIG", help=f"TOML file or preset ({', '.join(PRESETS)})")
+    p.set_defaults(func=_cmd_info)
+
+    p = sub.add_parser(
+        "paper",
+        parents=[common, figures, t_end],
+        formatter_class=raw,
+        help="the paper's open- and closed-loop cases with figures",
+        description="Run the paper's Table 1 case open loop (Figs. 2-6) and with the Table 1"
+        " LQR gains (Figs. 7-11), print their summaries and, with --out, write both figure"
+        " sets (DIR/open_loop/, DIR/closed_loop/) and the comparison DIR/compare.png.",
+        epilog="example:\n  drillstring paper --out out/paper",
+    )
+    p.add_argument("--out", metavar="DIR", help="directory for the figures")
+    p.set_defaults(func=_cmd_paper)
+
+    p = sub.add_parser(
+        "compare",
+        parents=[common, figures, t_end],
+        formatter_class=raw,
+        help="compare controllers or configurations",
+        description="Run several configurations and print their summary metrics side by side;"
+        " with --paper, the controllers open loop, PI speed loop, torque feedback, LQR and LQR"
+        " with the bit-speed observer on the Table 1 case (a controller the installed core"
+        " does not support is listed as not available). With --out, write DIR/compare.png and"
+        " DIR/compare.csv.",
+        epilog="examples:\n  drillstring compare --paper --out cmp/\n"
+        "  drillstring compare paper_open_loop paper_closed_loop my_rig.toml",
+    )
+    p.add_argument(
+        "configs", metavar="CONFIG", nargs="*", help=f"TOML files or presets ({', '.join(PRESETS)})"
+    )
+    p.add_argument("--paper", action="store_true", help="the five controllers on the Table 1 case")
+    p.add_argument("--out", metavar="DIR", help="directory for the figure and the CSV table")
+    p.set_defaults(func=_cmd_compare)
+    return parser
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("drillstring")
+    except Exception:  # a version string is never worth a crash
+        return "unknown"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``drillstring`` console script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)  # exits 2 on bad usage, 0 on --help
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"{_PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except _UsageError as exc:
+        print(f"{_PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"{_PROG}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # e.g. `drillstring info paper | head`
+        sys.stderr.close()
+        return EXIT_OK
+    except Exception as exc:  # the last line of defence for scripts
+        if getattr(args, "debug", False):
+            traceback.print_exc()
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        print(
+            f"{_PROG}: internal error: {type(exc).__name__}: {first}"
+            f"{'' if getattr(args, 'debug', False) else ' (rerun with --debug for the traceback)'}",
+            file=sys.stderr,
+        )
+        return EXIT_ERROR
+
+
+if __name__ == "__main__":
+    sys.exit(main())
