@@ -787,7 +787,7 @@ pub(crate) fn record_with(
 
 /// The [`Summary`] of stored outputs (a wrapper system's run): the same as the streaming
 /// [`SummaryAccumulator`] over `sim`'s samples, with the event counts of `sim.events`.
-pub(crate) fn summarise(model: &Model, sim: &Simulation) -> Summary {
+pub fn summarise(model: &Model, sim: &Simulation) -> Summary {
     let g = &sim.signals;
     let mut acc = SummaryAccumulator::new(sim.t.len(), model.params.omega_d);
     for (i, &t) in sim.t.iter().enumerate() {
