@@ -127,6 +127,14 @@ pub fn to_py_err(py: Python<'_>, e: &ModelError) -> PyErr {
                 allowed,
             )
         }
+        ModelError::InvalidObserver(ref o) => config_error(
+            py,
+            "ConfigError",
+            o.to_string(),
+            "controller",
+            None,
+            "a valid observer",
+        ),
         ModelError::Solve(ref s) => pyo3::exceptions::PyRuntimeError::new_err(s.to_string()),
     }
 }

@@ -9,6 +9,7 @@
 //! * [`bit`]: formation surface, WOB and TOB (Eqs. 7–14);
 //! * [`formation`]: homogeneous and layered formations (interfaces along depth);
 //! * [`drive`]: motor voltage laws ([`Controller`], Eq. 21);
+//! * [`observer`]: Eq. 21 on the estimate of a surface-measurement observer, in the loop;
 //! * [`rhs`]: the equations of motion (Eqs. 1–6) as a pure function [`accelerations`];
 //! * [`wall`]: the impact map (Eqs. 15–17) and sustained-contact mode selection;
 //! * [`simulate`]: the hybrid system (events, jumps), outputs, event log and summary.
@@ -18,6 +19,7 @@
 pub mod bit;
 pub mod drive;
 pub mod formation;
+pub mod observer;
 pub mod params;
 pub mod rhs;
 pub mod simulate;
@@ -31,6 +33,9 @@ use crate::integrate::SolveError;
 pub use bit::TobModel;
 pub use drive::{Controller, TABLE1_GAINS};
 pub use formation::{Formation, Interface, Layer};
+pub use observer::{
+    simulate_observed, ObservedDrillstring, ObserverController, ObserverError, ObserverStart,
+};
 pub use params::{CriticalFrequencies, Derived, Params};
 pub use rhs::{accelerations, collar_kinetic_energy, total_energy, Rates, WallContact};
 pub use simulate::{
@@ -74,6 +79,9 @@ pub enum ModelError {
         /// The allowed range, in words.
         allowed: &'static str,
     },
+    /// An observer matrix or gain of [`ObserverController`] is rejected.
+    #[error(transparent)]
+    InvalidObserver(#[from] ObserverError),
     /// The integration failed; [`SolveError::time`] gives the time of the failure.
     #[error("integration failed: {0}")]
     Solve(#[from] SolveError),
@@ -96,7 +104,8 @@ impl ModelError {
         match self {
             ModelError::InvalidParameter { .. }
             | ModelError::InvalidOption { .. }
-            | ModelError::InvalidLayer { .. } => "invalid_config",
+            | ModelError::InvalidLayer { .. }
+            | ModelError::InvalidObserver(_) => "invalid_config",
             ModelError::Solve(S::StepSizeTooSmall { .. }) => "step_size_too_small",
             ModelError::Solve(S::TooManySteps { .. }) => "too_many_steps",
             ModelError::Solve(S::EventAccumulation { .. }) => "event_accumulation",

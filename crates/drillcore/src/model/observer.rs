@@ -1,0 +1,473 @@
+//! Observer-based state feedback inside the integration loop: Eq. 21 applied to the estimate of
+//! a Luenberger observer (a steady-state Kalman filter, designed in Python by
+//! `drillstring.observer.design_observer`) that sees surface measurements only.
+//!
+//! The observer state is that of the reduced model (Eqs. 18–20) augmented with the load torque
+//! on the bit ([`zidx`]):
+//!
+//! ```text
+//! ẑ = (φ − φ_rt, φ_rt − ω_d t, φ̇_rt − ω_d, φ̇ − ω_d, I, τ)
+//! ```
+//!
+//! and the measurements, computed from the true state, are ([`meas`]):
+//!
+//! ```text
+//! y = (φ_rt − ω_d t, φ̇_rt − ω_d, I, k_T (φ_rt − φ))
+//! ```
+//!
+//! (table angle and speed deviations, motor current, top torque). The observer and the law are
+//!
+//! ```text
+//! ẑ' = A ẑ + B u + w + L (y − C ẑ),     u = V_c − K_m n ω_d = −K · ẑ[:5],
+//! V_c = K_m n ω_d − K_1 ẑ_1 − K_2 ẑ_2 − K_3 ẑ_3 − K_4 ẑ_4 − K_5 ẑ_5
+//! ```
+//!
+//! with the Eq. 21 gains K. [`ObservedDrillstring`] integrates the 11 model states and the
+//! [`N_OBS`] observer states together (`System<17>`); it delegates the events and jumps of the
+//! hybrid model to [`Drillstring`] on the first 11 components. The observer states are the
+//! controller's memory and do not jump at impacts.
+//!
+//! **Start of the observer** ([`ObserverStart`]): by default the observer has been running
+//! while the string turned off bottom and has converged to that steady state, so ẑ(0) holds the
+//! true initial deviations (the wind-up −c_v ω_d / k_T, the table angle, zero speed errors, the
+//! off-bottom current) and τ(0) = c_v ω_d, the off-bottom load; the torque on bit that appears
+//! when the bit is put on bottom at t = 0 is unknown to it. [`ObserverStart::Zero`] starts from
+//! ẑ = 0 instead (a cold start), [`ObserverStart::Given`] from any vector.
+
+use nalgebra::{SMatrix, SVector};
+use thiserror::Error;
+
+use crate::integrate::{self, Direction, Jump, System};
+
+use super::rhs::{accelerations, WallContact};
+use super::simulate::{
+    integrator_options, output_times, record_with, summarise, Drillstring, Simulation,
+};
+use super::state::{idx, State};
+use super::{Controller, Model, ModelError, ModelOptions, Params};
+
+/// Number of model states (the first components of [`ObservedState`]).
+pub const N_MODEL: usize = 11;
+/// Number of observer states ẑ (reduced model of Eqs. 18–20 plus the load torque).
+pub const N_OBS: usize = 6;
+/// Number of measurements y.
+pub const N_MEAS: usize = 4;
+/// Dimension of the integrated state: model states, then observer states.
+pub const N_OBSERVED: usize = N_MODEL + N_OBS;
+
+/// Model states followed by the observer state ẑ.
+pub type ObservedState = SVector<f64, N_OBSERVED>;
+/// An observer state ẑ.
+pub type ObserverVector = SVector<f64, N_OBS>;
+/// A measurement vector y.
+pub type Measurements = SVector<f64, N_MEAS>;
+
+/// Indices into the observer state ẑ.
+pub mod zidx {
+    /// Twist φ − φ_rt, rad.
+    pub const TWIST: usize = 0;
+    /// Table angle deviation φ_rt − ω_d t (the integral state), rad.
+    pub const TABLE_ANGLE: usize = 1;
+    /// Table speed deviation φ̇_rt − ω_d, rad/s.
+    pub const TABLE_SPEED: usize = 2;
+    /// Bit speed deviation φ̇ − ω_d, rad/s.
+    pub const BIT_SPEED: usize = 3;
+    /// Motor current I, A.
+    pub const CURRENT: usize = 4;
+    /// Load torque on the bit τ (TOB plus the viscous torque), N m.
+    pub const LOAD_TORQUE: usize = 5;
+}
+
+/// Indices into the measurement vector y (the rows of C).
+pub mod meas {
+    /// Table angle deviation φ_rt − ω_d t, rad.
+    pub const TABLE_ANGLE: usize = 0;
+    /// Table speed deviation φ̇_rt − ω_d, rad/s.
+    pub const TABLE_SPEED: usize = 1;
+    /// Motor current I, A.
+    pub const CURRENT: usize = 2;
+    /// Top torque k_T (φ_rt − φ), N m.
+    pub const TOP_TORQUE: usize = 3;
+}
+
+/// A rejected observer matrix.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum ObserverError {
+    /// Wrong shape; `found` is written like a numpy shape, e.g. `(5, 5)` or `(6,)`.
+    #[error("observer.{name}: expected {expected} but found {found}")]
+    Shape {
+        /// Matrix name (`A`, `B`, `C`, `L`, `w`, `z0`).
+        name: &'static str,
+        /// The accepted shape(s).
+        expected: String,
+        /// The shape given.
+        found: String,
+    },
+    /// A non-finite entry.
+    #[error("observer.{name}[{index}] = {value}: must be finite")]
+    NonFinite {
+        /// Matrix name.
+        name: &'static str,
+        /// Position of the entry, `i, j` (or `i` for a vector).
+        index: String,
+        /// The rejected value.
+        value: f64,
+    },
+}
+
+/// Writes a shape like numpy does: `(6, 6)`, `(6,)`, `()`.
+pub fn shape_str(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        _ => {
+            let parts: Vec<String> = shape.iter().map(|n| n.to_string()).collect();
+            format!("({})", parts.join(", "))
+        }
+    }
+}
+
+/// An `R × C` matrix from row-major data of the given shape. For `C = 1` both `(R,)` and
+/// `(R, 1)` are accepted. Entries must be finite.
+pub fn matrix_from_row_major<const R: usize, const C: usize>(
+    name: &'static str,
+    shape: &[usize],
+    data: &[f64],
+) -> Result<SMatrix<f64, R, C>, ObserverError> {
+    let ok = shape == [R, C] || (C == 1 && shape == [R]);
+    if !ok || data.len() != R * C {
+        let expected = if C == 1 {
+            format!("({R},) or ({R}, 1)")
+        } else {
+            format!("({R}, {C})")
+        };
+        return Err(ObserverError::Shape {
+            name,
+            expected,
+            found: shape_str(shape),
+        });
+    }
+    let m = SMatrix::<f64, R, C>::from_row_slice(data);
+    check_finite(name, &m)?;
+    Ok(m)
+}
+
+fn check_finite<const R: usize, const C: usize>(
+    name: &'static str,
+    m: &SMatrix<f64, R, C>,
+) -> Result<(), ObserverError> {
+    for i in 0..R {
+        for j in 0..C {
+            let value = m[(i, j)];
+            if !value.is_finite() {
+                let index = if C == 1 {
+                    i.to_string()
+                } else {
+                    format!("{i}, {j}")
+                };
+                return Err(ObserverError::NonFinite { name, index, value });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Initial observer state ẑ(0) (see the module documentation).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum ObserverStart {
+    /// The off-bottom steady state the observer has converged to before t = 0: ẑ_1..ẑ_5 the
+    /// true initial deviations, τ = c_v ω_d. The default.
+    #[default]
+    OffBottom,
+    /// ẑ = 0 (cold start).
+    Zero,
+    /// A given ẑ(0).
+    Given(ObserverVector),
+}
+
+/// Gain names as configuration keys, for error messages.
+const GAIN_KEYS: [&str; 5] = [
+    "controller.k1",
+    "controller.k2",
+    "controller.k3",
+    "controller.k4",
+    "controller.k5",
+];
+
+/// The observer matrices and the Eq. 21 gains acting on its estimate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObserverController {
+    /// Observer model matrix A (6 × 6).
+    pub a: SMatrix<f64, N_OBS, N_OBS>,
+    /// Input vector B (6), input u = V_c − K_m n ω_d.
+    pub b: ObserverVector,
+    /// Measurement matrix C (4 × 6), rows in the order of [`meas`].
+    pub c: SMatrix<f64, N_MEAS, N_OBS>,
+    /// Observer gain L (6 × 4).
+    pub l: SMatrix<f64, N_OBS, N_MEAS>,
+    /// Constant term w (6) of the observer model.
+    pub w: ObserverVector,
+    /// Eq. 21 gains K_1..K_5 applied to ẑ_1..ẑ_5.
+    pub k: [f64; 5],
+    /// Initial observer state.
+    pub start: ObserverStart,
+}
+
+impl ObserverController {
+    /// Checks that every matrix entry, gain and a given start vector is finite.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        check_finite("A", &self.a)?;
+        check_finite("B", &self.b)?;
+        check_finite("C", &self.c)?;
+        check_finite("L", &self.l)?;
+        check_finite("w", &self.w)?;
+        if let ObserverStart::Given(z0) = &self.start {
+            check_finite("z0", z0)?;
+        }
+        for (field, &value) in GAIN_KEYS.iter().zip(&self.k) {
+            if !value.is_finite() {
+                return Err(ModelError::InvalidOption {
+                    field,
+                    value,
+                    allowed: "finite",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Controller input u = V_c − K_m n ω_d = −K · ẑ[:5].
+    #[inline]
+    pub fn input(&self, z: &ObserverVector) -> f64 {
+        -(0..5).map(|i| self.k[i] * z[i]).sum::<f64>()
+    }
+
+    /// Observer derivative ẑ' = A ẑ + B u + w + L (y − C ẑ).
+    #[inline]
+    pub fn derivative(&self, z: &ObserverVector, u: f64, y: &Measurements) -> ObserverVector {
+        self.a * z + self.b * u + self.w + self.l * (y - self.c * z)
+    }
+}
+
+/// The measurements of [`meas`] from the true (internal) model state at time `t`.
+#[inline]
+pub fn measurements(model: &Model, t: f64, x: &State) -> Measurements {
+    let w = model.params.omega_d;
+    Measurements::new(
+        x[idx::PHI_RT] - w * t,
+        x[idx::PHI_RT_DOT] - w,
+        x[idx::CURRENT],
+        model.derived.k_t * (x[idx::PHI_RT] - x[idx::PHI]),
+    )
+}
+
+/// The true value of ẑ at (t, x) in the observer's convention: the deviations of the reduced
+/// model and τ = T + c_v ω_d (TOB of Eq. 11 plus the viscous torque at ω_d; the drag, elastic
+/// and wall moments of Eq. 3 are not part of it). For comparing the estimate with the truth.
+pub fn reduced_state(model: &Model, t: f64, x: &State) -> ObserverVector {
+    let w = model.params.omega_d;
+    let tob = accelerations(model, t, x, 0.0, WallContact::Free).tob;
+    ObserverVector::new(
+        x[idx::PHI] - x[idx::PHI_RT],
+        x[idx::PHI_RT] - w * t,
+        x[idx::PHI_RT_DOT] - w,
+        x[idx::PHI_DOT] - w,
+        x[idx::CURRENT],
+        tob + model.derived.c_v * w,
+    )
+}
+
+/// The drillstring with the observer-based controller: `System<17>` (model, then ẑ).
+#[derive(Clone, Debug)]
+pub struct ObservedDrillstring {
+    /// The hybrid model (its own controller is not used).
+    pub inner: Drillstring,
+    /// Observer and gains.
+    pub observer: ObserverController,
+    /// K_m n ω_d, V.
+    open_loop_voltage: f64,
+}
+
+impl ObservedDrillstring {
+    /// Wraps `model`; the voltage law is the observer's, `model.options.controller` is unused.
+    pub fn new(model: Model, observer: ObserverController) -> Self {
+        let open_loop_voltage = model.derived.n_k_m * model.params.omega_d;
+        Self {
+            inner: Drillstring::new(model),
+            observer,
+            open_loop_voltage,
+        }
+    }
+
+    /// The model part of `y`.
+    #[inline]
+    pub fn model_state(y: &ObservedState) -> State {
+        y.fixed_rows::<N_MODEL>(0).into_owned()
+    }
+
+    /// The observer part ẑ of `y`.
+    #[inline]
+    pub fn estimate(y: &ObservedState) -> ObserverVector {
+        y.fixed_rows::<N_OBS>(N_MODEL).into_owned()
+    }
+
+    /// Motor voltage V_c = K_m n ω_d − K · ẑ[:5], V.
+    #[inline]
+    pub fn voltage(&self, z: &ObserverVector) -> f64 {
+        self.open_loop_voltage + self.observer.input(z)
+    }
+
+    /// ẑ(0) for the model's initial state (see [`ObserverStart`]).
+    pub fn initial_estimate(&self) -> ObserverVector {
+        let m = &self.inner.model;
+        match self.observer.start {
+            ObserverStart::OffBottom => {
+                // The true deviations without the torque on bit (not yet seen at t = 0).
+                let mut z = reduced_state(m, 0.0, &m.initial_state());
+                z[zidx::LOAD_TORQUE] = m.derived.c_v * m.params.omega_d;
+                z
+            }
+            ObserverStart::Zero => ObserverVector::zeros(),
+            ObserverStart::Given(z) => z,
+        }
+    }
+
+    /// The initial integrated state: the model's initial state, then ẑ(0).
+    pub fn initial_state(&self) -> ObservedState {
+        let mut y = ObservedState::zeros();
+        y.fixed_rows_mut::<N_MODEL>(0)
+            .copy_from(&self.inner.model.initial_state());
+        y.fixed_rows_mut::<N_OBS>(N_MODEL)
+            .copy_from(&self.initial_estimate());
+        y
+    }
+}
+
+impl System<N_OBSERVED> for ObservedDrillstring {
+    #[inline]
+    fn rhs(&self, t: f64, y: &ObservedState, dy: &mut ObservedState) {
+        let x = Self::model_state(y);
+        let z = Self::estimate(y);
+        let u = self.observer.input(&z);
+        let m = &self.inner.model;
+        let dx = accelerations(m, t, &x, self.open_loop_voltage + u, self.inner.contact()).dy;
+        let dz = self.observer.derivative(&z, u, &measurements(m, t, &x));
+        dy.fixed_rows_mut::<N_MODEL>(0).copy_from(&dx);
+        dy.fixed_rows_mut::<N_OBS>(N_MODEL).copy_from(&dz);
+    }
+
+    fn n_events(&self) -> usize {
+        self.inner.n_events()
+    }
+
+    fn events(&self, t: f64, y: &ObservedState, g: &mut [f64]) {
+        self.inner.events(t, &Self::model_state(y), g);
+    }
+
+    fn direction(&self, i: usize) -> Direction {
+        self.inner.direction(i)
+    }
+
+    fn jump(&mut self, i: usize, t: f64, y: &mut ObservedState) -> Jump {
+        // Wall and bit events act on the model states only; the estimate is continuous.
+        let mut x = Self::model_state(y);
+        let jump = self.inner.jump(i, t, &mut x);
+        y.fixed_rows_mut::<N_MODEL>(0).copy_from(&x);
+        jump
+    }
+}
+
+/// Runs the model under the observer-based controller.
+///
+/// Like [`super::simulate`] (same validation, initial state, outputs and failure reporting),
+/// with the motor voltage V_c = K_m n ω_d − K · ẑ[:5] from the observer instead of
+/// `opts.controller` (which is ignored). `Signals::v_c` is the applied voltage and
+/// `Signals::bit_speed_estimate` the estimated bit speed ω_d + ẑ_4.
+pub fn simulate_observed(
+    params: &Params,
+    opts: &ModelOptions,
+    observer: &ObserverController,
+) -> Result<Simulation, ModelError> {
+    observer.validate()?;
+    let opts = ModelOptions {
+        controller: Controller::OpenLoop,
+        ..*opts
+    };
+    let model = Model::new(*params, opts)?;
+    let mut sys = ObservedDrillstring::new(model, *observer);
+    let y0 = sys.initial_state();
+    let times = output_times(opts.t_end, opts.output_dt);
+    let iopts = integrator_options::<N_OBSERVED>(&opts);
+
+    let mut sim = Simulation {
+        f_bar: model.f_bar,
+        ..Default::default()
+    };
+    let n = times.len();
+    sim.t.reserve(n);
+    sim.states.reserve(n);
+    sim.signals.bit_speed_estimate.reserve(n);
+    let omega_d = params.omega_d;
+    let result = {
+        let sim = &mut sim;
+        integrate::solve(
+            &mut sys,
+            0.0,
+            y0,
+            opts.t_end,
+            &times,
+            &iopts,
+            &mut |s: &ObservedDrillstring, t, y| {
+                let z = ObservedDrillstring::estimate(y);
+                let x = ObservedDrillstring::model_state(y);
+                record_with(&s.inner, t, &x, s.voltage(&z), sim);
+                sim.signals
+                    .bit_speed_estimate
+                    .push(omega_d + z[zidx::BIT_SPEED]);
+            },
+        )
+    };
+    match result {
+        Ok(outcome) => sim.stats = outcome.stats,
+        Err(e) => sim.failure = Some(ModelError::Solve(e)),
+    }
+    sim.events = std::mem::take(&mut sys.inner.log);
+    sim.frictionless_fallbacks = sys.inner.frictionless_fallbacks;
+    sim.summary = summarise(&model, &sim);
+    Ok(sim)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shapes_are_checked_with_numpy_style_messages() {
+        let e = matrix_from_row_major::<6, 6>("A", &[5, 5], &[0.0; 25]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "observer.A: expected (6, 6) but found (5, 5)"
+        );
+        let e = matrix_from_row_major::<6, 1>("B", &[6, 2], &[0.0; 12]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "observer.B: expected (6,) or (6, 1) but found (6, 2)"
+        );
+        assert!(matrix_from_row_major::<6, 1>("B", &[6], &[1.0; 6]).is_ok());
+        assert!(matrix_from_row_major::<6, 1>("B", &[6, 1], &[1.0; 6]).is_ok());
+        let mut data = [0.0; 24];
+        data[4 * 6 - 1] = f64::NAN;
+        let e = matrix_from_row_major::<4, 6>("C", &[4, 6], &data).unwrap_err();
+        assert!(matches!(
+            e,
+            ObserverError::NonFinite { name: "C", ref index, .. } if index == "3, 5"
+        ));
+    }
+
+    #[test]
+    fn row_major_order() {
+        let data: Vec<f64> = (0..24).map(f64::from).collect();
+        let c = matrix_from_row_major::<4, 6>("C", &[4, 6], &data).unwrap();
+        assert_eq!(c[(0, 1)], 1.0);
+        assert_eq!(c[(1, 0)], 6.0);
+    }
+}
