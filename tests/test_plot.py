@@ -211,3 +211,16 @@ def test_case_titles():
     title = plot.case_title(other)
     assert title.startswith("torque feedback k_p = 50") and "ω_d = 6.5 rad/s" in title
     assert "Table 1" not in title
+
+
+def test_palette_pngs_are_smaller_and_checked(tmp_path, open_loop):
+    from PIL import Image
+
+    fig = plot.overview(open_loop)
+    (full,) = plot.save_figures({"full": fig}, tmp_path, dpi=60)
+    (small,) = plot.save_figures({"small": fig}, tmp_path, dpi=60, palette=256)
+    with Image.open(small) as im, Image.open(full) as ref:
+        assert im.mode == "P" and im.size == ref.size
+    assert small.stat().st_size < 0.7 * full.stat().st_size
+    with pytest.raises(ValueError, match="palette"):
+        plot.save_figures({"x": fig}, tmp_path, palette=1)

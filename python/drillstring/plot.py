@@ -463,22 +463,51 @@ def save_figures(
     formats: Iterable[str] = ("png",),
     dpi: float = 110,
     prefix: str = "",
+    palette: int | None = None,
 ) -> list[Path]:
     """Save each figure as ``<directory>/<prefix><name>.<format>``; returns the paths written.
 
-    The directory (and its parents) is created if needed. ``formats`` are file extensions
-    matplotlib can write (``png``, ``pdf``, ``svg``, ...).
+    Parameters
+    ----------
+    figures : mapping name -> Figure
+    directory : path
+        Created (with its parents) if needed.
+    formats : iterable of str
+        File extensions matplotlib can write (``png``, ``pdf``, ``svg``, ...).
+    dpi : float
+        Resolution of raster formats.
+    prefix : str
+        Prepended to every file name.
+    palette : int, optional
+        Write PNGs as palette images of at most this many colours (2-256, via Pillow), about
+        a third of the size: for figures committed to a repository or sent by mail.
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     formats = list(formats)
+    if palette is not None and not 2 <= palette <= 256:
+        raise ValueError(f"palette must be between 2 and 256 colours, got {palette}")
     paths = []
     for name, fig in figures.items():
         for fmt in formats:
             path = directory / f"{prefix}{name}.{fmt}"
-            fig.savefig(path, dpi=dpi, format=fmt)
+            if fmt == "png" and palette is not None:
+                _save_palette_png(fig, path, dpi, palette)
+            else:
+                fig.savefig(path, dpi=dpi, format=fmt)
             paths.append(path)
     return paths
+
+
+def _save_palette_png(fig: Figure, path: Path, dpi: float, colours: int) -> None:
+    import io
+
+    from PIL import Image  # a dependency of matplotlib
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, dpi=dpi, format="png")
+    image = Image.open(buffer).convert("RGB")
+    image.quantize(colors=colours, method=Image.Quantize.FASTOCTREE).save(path, optimize=True)
 
 
 def plot_run(
@@ -488,13 +517,15 @@ def plot_run(
     prefix: str = "",
     title: str | None = None,
     dpi: float = 110,
+    palette: int | None = None,
 ) -> dict[str, Path]:
     """Write the figure set of one run (and the one-page ``overview``) into ``directory``.
 
-    Returns ``{figure name: path of the first format}``; every format is written.
+    Returns ``{figure name: path of the first format}``; every format is written. ``dpi`` and
+    ``palette`` as in :func:`save_figures`.
     """
     figs = figure_set(res, title)
     figs["overview"] = overview(res, title)
     formats = list(formats)
-    paths = save_figures(figs, directory, formats, dpi=dpi, prefix=prefix)
+    paths = save_figures(figs, directory, formats, dpi=dpi, prefix=prefix, palette=palette)
     return dict(zip(figs, paths[:: len(formats)], strict=True))
