@@ -317,9 +317,10 @@ def test_failing_cases_are_recorded_and_do_not_affect_the_others(tmp_path):
     assert (stiff["failure_t"] > 0).all() and (stiff["failure_t"] < T_END).all()
     assert stiff["failure_message"].str.contains("step size").all()
     assert stiff["peak_bit_speed"].notna().all()  # the outputs up to the failure are kept
+    assert (stiff["t_reached"] <= stiff["failure_t"]).all() and stiff["n_rhs"].isna().all()
     bad = df.loc[[4, 5]]
     assert (bad["failure_kind"] == "invalid_config").all()
-    assert bad["failure_message"].str.contains("params.k_c").all()
+    assert bad["failure_message"].str.contains("k_c").all()
     assert bad["peak_bit_speed"].isna().all() and bad["n_impacts"].isna().all()
     assert df.loc[[0, 1], "failure_kind"].isna().all()
     # The good cases are exactly what a study of only them gives.
@@ -334,3 +335,25 @@ def _run(study: Study, tmp_path: Path) -> Path:
     out = tmp_path / f"study-{study.fingerprint()[:8]}"
     run_study(study, out, progress=False)
     return out
+
+
+def test_random_layered_formation_runs_through_the_engine(tmp_path):
+    # ROP = 4.4 mm/s at Table 1, so in 5 s the bit drills 22 mm: through both interfaces.
+    layers = RandomLayers(
+        n_layers=3,
+        thickness=Uniform(low=0.002, high=0.006),
+        properties={"k_c": LogNormal(median=2.5e7, sigma=0.5)},
+    )
+    study = Study(base=short(), n_cases=8, seed=4, chunk_size=4, layers=layers)
+    run_study(study, tmp_path, progress=False)
+    df = load_study(tmp_path)
+    assert df["ok"].all() and (df["final_layer"] == 2).all()
+    assert (df["formation.thickness.2"] == math.inf).all()
+    row = df.iloc[5]
+    core = study.base.to_core_dict()
+    core["formation.thickness"] = [float(row[f"formation.thickness.{j}"]) for j in range(3)]
+    core["formation.k_c"] = [float(row[f"formation.k_c.{j}"]) for j in range(3)]
+    raw = _drillcore.simulate(core)
+    assert list(raw["events"]["kind"]).count("layer_change") == 2
+    for name in SUMMARY_METRICS:
+        assert row[name] == raw["summary"][name], name

@@ -27,12 +27,21 @@ Columns (one row per case)
     ``case``, ``point``, ``replicate``; the inputs (sweep keys and drawn keys, named as the
     configuration keys, e.g. ``params.k_c``; a random layered formation as
     ``formation.thickness.<j>`` (m, the last layer's infinite) and ``formation.<property>.<j>``
-    for layer ``j``); the summary metrics of :data:`SUMMARY_METRICS` (see
-    ``docs/model.md``, "Outputs"); the solver counters ``n_rhs``, ``n_accepted``,
-    ``n_rejected``; ``ok``; ``failure_kind`` (``None`` when ok; ``invalid_config``,
-    ``step_size_too_small``, ``too_many_steps``, ``event_accumulation``, ``non_finite``),
-    ``failure_t`` (s) and ``failure_message``. A failed case keeps the metrics of the run up to
-    ``failure_t`` (all missing for ``invalid_config``); the other cases are unaffected.
+    for layer ``j``); the summary metrics of :data:`SUMMARY_METRICS` (``docs/model.md``,
+    "Outputs"); ``f_bar`` (N, Eq. 8), ``t_reached`` (s), ``n_touch_downs``,
+    ``n_contact_mode_changes``, ``final_layer`` (index of the layer the bit ends in); the solver
+    counters ``n_rhs``, ``n_accepted``, ``n_rejected``, ``n_events``,
+    ``frictionless_fallbacks``, ``stiff``; ``ok``; ``failure_kind`` (null when ok;
+    ``invalid_config``, ``step_size_too_small``, ``too_many_steps``, ``event_accumulation``,
+    ``non_finite``, ...), ``failure_t`` (s) and ``failure_message``. A case whose integration
+    failed keeps the metrics of the run up to ``t_reached`` (its solver counters are null); an
+    ``invalid_config`` case did not run (metrics NaN, counts null). The other cases are
+    unaffected: each case is an independent run.
+
+Engine
+    Each chunk is one ``_drillcore.simulate_batch`` call (Rust, rayon threads, GIL released;
+    ``python/drillstring/_drillcore.pyi``), which returns summary columns only -- no time series
+    are kept, so memory is bounded by the chunk size whatever the number of cases.
 """
 
 from __future__ import annotations
@@ -45,7 +54,6 @@ import sys
 import tomllib
 import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -68,11 +76,14 @@ __all__ = [
     "Study",
     "StudyError",
     "StudyReport",
+    "add_run_arguments",
+    "add_study_arguments",
+    "dask_client",
     "load_study",
     "load_study_spec",
     "run_chunk",
     "run_study",
-    "simulate_cases",
+    "study_main",
 ]
 
 FLOAT_METRICS = (
@@ -91,8 +102,10 @@ FLOAT_METRICS = (
 COUNT_METRICS = ("n_impacts", "n_lift_offs")
 #: The per-case summary metrics (``docs/model.md``, "Outputs").
 SUMMARY_METRICS = FLOAT_METRICS + COUNT_METRICS
-_STATS = ("n_rhs", "n_accepted", "n_rejected")
-_FAILURE = ("ok", "failure_kind", "failure_t", "failure_message")
+# Further columns of the batch engine (``_drillcore.pyi``).
+_FLOAT_EXTRAS = ("f_bar", "t_reached")
+_COUNT_EXTRAS = ("n_touch_downs", "n_contact_mode_changes", "final_layer")
+_SOLVER_COUNTS = ("n_rhs", "n_accepted", "n_rejected", "n_events", "frictionless_fallbacks")
 
 _SPEC_FILE = "study.toml"
 _CHUNK_GLOB = "chunk-*.parquet"
@@ -406,75 +419,17 @@ def _reject(table: object, allowed: Sequence[str], where: str) -> None:
 # --- the engine -----------------------------------------------------------------------------
 
 
-def simulate_cases(
+def _run_engine(
     base: Mapping[str, float | str],
     overrides: Mapping[str, np.ndarray],
-    n_cases: int,
-    threads: int = 0,
-    formation: Mapping[str, np.ndarray] | None = None,
-) -> dict[str, np.ndarray]:
-    """Run ``n_cases`` variants of the core dict ``base``, case ``j`` with
-    ``overrides[key][j]`` substituted and, if given, the layered formation
-    ``formation[field][j]`` (``field`` among ``thickness``, ``k_c``, ...; arrays of shape
-    ``(n_cases, n_layers)``); return the output columns (metrics, counters, failure), one entry
-    per case, in case order.
-
-    One ``_drillcore.simulate`` per case on a pool of ``threads`` threads (0: one per CPU);
-    the core releases the GIL while it integrates. An invalid case configuration is recorded as
-    ``failure_kind = "invalid_config"``; it does not raise.
-    """
+    formation: Mapping[str, np.ndarray] | None,
+    threads: int,
+) -> dict[str, Any]:
+    """One batch call: ``_drillcore.simulate_batch`` (rayon, GIL released; see
+    ``_drillcore.pyi``)."""
     from . import _drillcore
 
-    def one(j: int) -> dict[str, Any]:
-        core: dict[str, Any] = dict(base)
-        for key, values in overrides.items():
-            core[key] = float(values[j])
-        for name, values in (formation or {}).items():
-            core[f"formation.{name}"] = [float(v) for v in values[j]]
-        try:
-            raw = _drillcore.simulate(core)
-        except ConfigError as exc:
-            return {"failure": {"kind": "invalid_config", "t": math.nan, "message": str(exc)}}
-        return raw
-
-    workers = threads if threads > 0 else (os.cpu_count() or 1)
-    if workers == 1 or n_cases <= 1:
-        raws = [one(j) for j in range(n_cases)]
-    else:
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            raws = list(pool.map(one, range(n_cases)))
-    return _columns_from_raw(raws)
-
-
-def _columns_from_raw(raws: list[dict[str, Any]]) -> dict[str, np.ndarray]:
-    n = len(raws)
-    cols: dict[str, np.ndarray] = {m: np.full(n, np.nan) for m in FLOAT_METRICS}
-    for name in (*COUNT_METRICS, *_STATS):
-        cols[name] = np.zeros(n, dtype=np.int64)
-    ok = np.ones(n, dtype=bool)
-    kind: list[str | None] = [None] * n
-    message: list[str | None] = [None] * n
-    t_fail = np.full(n, np.nan)
-    valid = np.ones(n, dtype=bool)  # False: no outputs at all (invalid configuration)
-    for j, raw in enumerate(raws):
-        failure = raw.get("failure")
-        if failure is not None:
-            ok[j] = False
-            kind[j], t_fail[j], message[j] = failure["kind"], failure["t"], failure["message"]
-        summary = raw.get("summary")
-        if summary is None:
-            valid[j] = False
-            continue
-        for m in SUMMARY_METRICS:
-            cols[m][j] = summary[m]
-        for s in _STATS:
-            cols[s][j] = raw["stats"][s]
-    cols["_valid"] = valid
-    cols["ok"] = ok
-    cols["failure_kind"] = np.array(kind, dtype=object)
-    cols["failure_t"] = t_fail
-    cols["failure_message"] = np.array(message, dtype=object)
-    return cols
+    return _drillcore.simulate_batch(dict(base), dict(overrides), threads, formation=formation)
 
 
 def _engine_overrides(study: Study, inputs: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -506,32 +461,38 @@ def run_chunk(spec: Mapping[str, Any], chunk: int, threads: int = 0) -> pa.Table
     study = Study.from_dict(spec)
     cases = study.chunk_range(chunk)
     inputs = study.inputs(cases)
-    outputs = simulate_cases(
+    outputs = _run_engine(
         study.base.to_core_dict(),
         _engine_overrides(study, inputs),
-        len(cases),
+        _engine_formation(study, inputs),
         threads,
-        formation=_engine_formation(study, inputs),
     )
     return _to_table(study, inputs, outputs)
 
 
 def _to_table(
-    study: Study, inputs: Mapping[str, np.ndarray], outputs: Mapping[str, np.ndarray]
+    study: Study, inputs: Mapping[str, np.ndarray], outputs: Mapping[str, Any]
 ) -> pa.Table:
-    missing = ~np.asarray(outputs["_valid"], dtype=bool)  # no outputs (invalid_config)
+    ok = np.asarray(outputs["ok"], dtype=bool)
+    kind = [k or None for k in outputs["failure_kind"]]  # the engine's "" when ok -> null
+    invalid = np.array([k == "invalid_config" for k in kind], dtype=bool)
     arrays: dict[str, pa.Array] = {}
     for name, values in inputs.items():
         arrays[name] = pa.array(values, type=pa.int64() if name in _INDEX else pa.float64())
-    for name in FLOAT_METRICS:
+    for name in FLOAT_METRICS + _FLOAT_EXTRAS:
         arrays[name] = pa.array(np.asarray(outputs[name], dtype=float), type=pa.float64())
-    for name in (*COUNT_METRICS, *_STATS):
+    for name in COUNT_METRICS + _COUNT_EXTRAS:  # not counted when the case did not run
         counts = np.asarray(outputs[name], dtype=np.int64)
-        arrays[name] = pa.array(counts, type=pa.int64(), mask=missing)
-    arrays["ok"] = pa.array(np.asarray(outputs["ok"], dtype=bool), type=pa.bool_())
-    arrays["failure_kind"] = pa.array(list(outputs["failure_kind"]), type=pa.string())
+        arrays[name] = pa.array(counts, type=pa.int64(), mask=invalid)
+    for name in _SOLVER_COUNTS:  # the integrator returns no statistics on failure
+        counts = np.asarray(outputs[name], dtype=np.int64)
+        arrays[name] = pa.array(counts, type=pa.int64(), mask=~ok)
+    arrays["stiff"] = pa.array(np.asarray(outputs["stiff"], dtype=bool), mask=~ok)
+    arrays["ok"] = pa.array(ok, type=pa.bool_())
+    arrays["failure_kind"] = pa.array(kind, type=pa.string())
     arrays["failure_t"] = pa.array(np.asarray(outputs["failure_t"], dtype=float))
-    arrays["failure_message"] = pa.array(list(outputs["failure_message"]), type=pa.string())
+    message = [m or None for m in outputs["failure_message"]]
+    arrays["failure_message"] = pa.array(message, type=pa.string())
     table = pa.table(arrays)
     return table.replace_schema_metadata({_META_KEY: study.fingerprint().encode()})
 
@@ -555,7 +516,7 @@ class ChunkDone:
 
 @dataclass
 class StudyReport:
-    """What :func:`run_study` did."""
+    """What :func:`run_study` did; ``n_failed`` counts the failed cases of all chunks."""
 
     out_dir: Path
     n_cases: int
@@ -569,18 +530,27 @@ def chunk_path(out_dir: Path, chunk: int) -> Path:
     return out_dir / f"chunk-{chunk:06d}.parquet"
 
 
-def _chunk_complete(path: Path, study: Study, chunk: int, fingerprint: str) -> bool:
-    """True if ``path`` is valid Parquet of this study holding exactly the chunk's cases."""
+def _read_chunk(path: Path, study: Study, chunk: int, fingerprint: str) -> pa.Table | None:
+    """The table in chunk file ``path`` if it is valid Parquet of this study holding exactly
+    the chunk's cases (page checksums verified), else None."""
+    if not path.exists():
+        return None
     try:
         table = pq.read_table(path, page_checksum_verification=True)
         meta = table.schema.metadata or {}
         if meta.get(_META_KEY) != fingerprint.encode():
-            return False
+            return None
         cases = table.column("case").to_numpy()
         expected = study.chunk_range(chunk)
-        return bool(np.array_equal(cases, np.arange(expected.start, expected.stop)))
+        if not np.array_equal(cases, np.arange(expected.start, expected.stop)):
+            return None
+        return table
     except (OSError, pa.ArrowException, KeyError, ValueError):
-        return False
+        return None
+
+
+def _n_failed(table: pa.Table) -> int:
+    return table.num_rows - pc.sum(table.column("ok")).as_py()
 
 
 def _write_atomic(table: pa.Table, path: Path) -> None:
@@ -672,9 +642,10 @@ def run_study(
         Output directory (created). If it already holds this study, its valid chunks are
         kept; a different study there is refused with :class:`StudyError`.
     threads : int
-        Threads of the engine per chunk (0: one per CPU locally). With ``client``, the
-        threads each task uses on its worker; 0 there means 1, as Dask already runs one task
-        per worker thread.
+        Threads of the batch engine per chunk (0: rayon's default, the available parallelism
+        or ``RAYON_NUM_THREADS``). With ``client``, the threads each task uses on its worker;
+        0 there means 1, as Dask already runs one task per worker thread. Results do not
+        depend on it.
     client : dask.distributed.Client, optional
         Run the chunks as tasks (:func:`run_chunk`) on the cluster; the results come back to
         this process, which writes them. Without it, chunks run here one after another.
@@ -690,7 +661,7 @@ def run_study(
     Returns
     -------
     StudyReport
-        The chunks computed and skipped and the number of failed cases among the computed.
+        The chunks computed and skipped and the number of failed cases in the study.
     """
     out_dir = Path(out_dir)
     fingerprint = _prepare(study, out_dir)
@@ -700,18 +671,22 @@ def run_study(
     try:
         for chunk in range(study.n_chunks):
             path = chunk_path(out_dir, chunk)
-            if path.exists() and _chunk_complete(path, study, chunk, fingerprint):
-                report.skipped.append(chunk)
-                bar.update(len(study.chunk_range(chunk)))
-                if on_chunk is not None:
-                    on_chunk(ChunkDone(chunk, len(study.chunk_range(chunk)), 0, True, path))
-            else:
+            table = _read_chunk(path, study, chunk, fingerprint)
+            if table is None:
                 todo.append(chunk)
+                continue
+            n_failed = _n_failed(table)
+            report.skipped.append(chunk)
+            report.n_failed += n_failed
+            n = len(study.chunk_range(chunk))
+            bar.update(n)
+            if on_chunk is not None:
+                on_chunk(ChunkDone(chunk, n, n_failed, True, path))
         spec = study.to_dict()
         for chunk, table in _execute(spec, todo, threads, client, max_in_flight):
             path = chunk_path(out_dir, chunk)
             _write_atomic(table, path)
-            n_failed = table.num_rows - pc.sum(table.column("ok")).as_py()
+            n_failed = _n_failed(table)
             report.computed.append(chunk)
             report.n_failed += n_failed
             bar.update(table.num_rows)
@@ -768,7 +743,8 @@ def _execute(
 def load_study(out_dir: str | Path, *, allow_partial: bool = False) -> pd.DataFrame:
     """The results of the study in ``out_dir`` as one DataFrame, one row per case, sorted by
     ``case`` (see the module docstring for the columns). Count columns are nullable integers
-    (missing for ``invalid_config`` cases).
+    and ``stiff`` a nullable boolean (missing where the case did not run or did not finish);
+    ``case``, ``point``, ``replicate`` are int64 and ``ok`` bool.
 
     Raises :class:`StudyError` if a chunk is missing or invalid (unless ``allow_partial``:
     then the complete chunks only) or if a case appears more than once.
@@ -782,10 +758,11 @@ def load_study(out_dir: str | Path, *, allow_partial: bool = False) -> pd.DataFr
     tables, missing = [], []
     for chunk in range(study.n_chunks):
         path = chunk_path(out_dir, chunk)
-        if path.exists() and _chunk_complete(path, study, chunk, fingerprint):
-            tables.append(pq.read_table(path))
-        else:
+        table = _read_chunk(path, study, chunk, fingerprint)
+        if table is None:
             missing.append(chunk)
+        else:
+            tables.append(table)
     if missing and not allow_partial:
         raise StudyError(
             f"{out_dir}: {len(missing)} of {study.n_chunks} chunks missing or invalid (first"
@@ -794,13 +771,88 @@ def load_study(out_dir: str | Path, *, allow_partial: bool = False) -> pd.DataFr
     if not tables:
         return pd.DataFrame()
     table = pa.concat_tables(tables)
-    df = table.to_pandas(types_mapper=_nullable_ints)
+    df = table.to_pandas(types_mapper=_nullable)
     for name in _INDEX:
         df[name] = df[name].astype(np.int64)
+    df["ok"] = df["ok"].astype(bool)
     if df["case"].duplicated().any():
         raise StudyError(f"{out_dir}: duplicated cases")
     return df.sort_values("case", ignore_index=True)
 
 
-def _nullable_ints(arrow_type: pa.DataType) -> Any:
-    return pd.Int64Dtype() if arrow_type == pa.int64() else None
+def _nullable(arrow_type: pa.DataType) -> Any:
+    return {pa.int64(): pd.Int64Dtype(), pa.bool_(): pd.BooleanDtype()}.get(arrow_type)
+
+
+# --- command line ---------------------------------------------------------------------------
+
+
+def add_run_arguments(parser: Any) -> None:
+    """``--threads`` and ``--scheduler`` (shared by ``drillstring study`` and ``map``)."""
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=0,
+        metavar="N",
+        help="threads of the batch engine (default 0: all CPUs; with --scheduler, per task, 0"
+        " meaning 1)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the chunks on the Dask cluster at ADDRESS (e.g. tcp://host:8786); needs"
+        " dask[distributed]",
+    )
+
+
+def add_study_arguments(parser: Any) -> None:
+    """The arguments of ``drillstring study CONFIG`` (for :func:`study_main`)."""
+    parser.add_argument("config", metavar="CONFIG", help="study specification (TOML)")
+    parser.add_argument(
+        "--out",
+        metavar="DIR",
+        help="output directory (default: ./<CONFIG stem>); rerun with the same DIR to resume",
+    )
+    add_run_arguments(parser)
+
+
+def dask_client(address: str | None) -> Any:
+    """A ``dask.distributed.Client`` connected to ``address``, or a null context for None."""
+    import contextlib
+
+    if address is None:
+        return contextlib.nullcontext(None)
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError(
+            "--scheduler needs dask.distributed: pip install 'drillstring[dask]'"
+        ) from None
+    return Client(address)
+
+
+def study_main(args: Any) -> int:
+    """``drillstring study CONFIG``: run (or resume) the study, print where the results are.
+
+    ``args`` has the attributes of :func:`add_study_arguments` and optionally ``quiet``
+    (no progress bar). Returns the exit code: 0 when every case is on disk (failed cases are
+    results, counted in the message), 2 if the output directory holds another study.
+    :class:`ConfigError` (bad specification) propagates to the caller.
+    """
+    study = load_study_spec(args.config)
+    out = Path(args.out) if args.out else Path(Path(args.config).stem)
+    quiet = getattr(args, "quiet", False)
+    try:
+        with dask_client(args.scheduler) as client:
+            report = run_study(study, out, threads=args.threads, client=client, progress=not quiet)
+    except StudyError as exc:
+        print(f"drillstring: error: {exc}", file=sys.stderr)
+        return 2
+    failed = report.n_failed
+    print(
+        f"{study.n_cases} cases in {out}/ ({len(report.computed)} chunks computed,"
+        f" {len(report.skipped)} already complete); {failed} failed"
+        f"{' (see failure_kind, failure_message)' if failed else ''}."
+        f" Load with drillstring.study.load_study({str(out)!r})."
+    )
+    return 0
