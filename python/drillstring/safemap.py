@@ -1,0 +1,380 @@
+"""Safe-operating maps: a sweep over the rotary speed omega_d and the applied WOB F_0 with Monte
+Carlo over the formation at every point, giving per point the probability of stick-slip, bit
+bounce and collar/wall impacts, for several controllers side by side.
+
+Indicators (per case, from the summary metrics of the whole run, start-up transient included):
+
+* **stick-slip**: ``stick_fraction > 0`` or ``min_bit_speed < 0.1 rad/s`` -- the bit nearly
+  stops or turns backwards at least once (0.1 rad/s is the core's ``STICK_SPEED``, < 1 % of
+  omega_d; since a sample with ``|dphi| < 0.1`` also has ``dphi < 0.1`` this is
+  ``min_bit_speed < 0.1``);
+* **bit bounce**: ``n_lift_offs > 0`` -- the bit leaves the formation at least once;
+* **wall impacts**: ``n_impacts > 0`` -- at least one collar/borehole-wall impact.
+
+Probabilities are over the cases of a point that finished (``ok``); failed cases are counted
+in ``n_failed`` and left out. Every point sees the same formation draws (common random
+numbers, :mod:`drillstring.study`), and so does every controller: the maps differ only by the
+operating point and the controller.
+
+Each controller's sweep is one :class:`~drillstring.study.Study` written to
+``<out_dir>/<controller>/`` (resumable like any study).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .config import CONTROLLER_KINDS, Config, ControllerConfig
+from .errors import ConfigError
+from .formation import Distribution, RandomLayers
+from .study import (
+    Study,
+    StudyError,
+    StudyReport,
+    add_run_arguments,
+    base_config,
+    dask_client,
+    load_study,
+    run_study,
+)
+
+__all__ = [
+    "INDICATORS",
+    "PAPER_POINT",
+    "SafeMap",
+    "STICK_SPEED",
+    "add_map_arguments",
+    "indicators",
+    "load_map",
+    "load_map_spec",
+    "map_main",
+    "map_probabilities",
+    "plot_map",
+    "run_map",
+]
+
+#: rad/s; the core's stick threshold (``docs/model.md``, "Outputs").
+STICK_SPEED = 0.1
+#: The paper's operating point (omega_d rad/s, F_0 N), marked on the maps.
+PAPER_POINT = (11.6, 100e3)
+#: Indicator name -> title.
+INDICATORS = {
+    "stick_slip": "stick-slip",
+    "bit_bounce": "bit bounce",
+    "wall_impact": "wall impacts",
+}
+_TITLES = {"open_loop": "open loop", "lqr": "closed loop (LQR, Table 1 gains)"}
+
+
+@dataclass(frozen=True)
+class SafeMap:
+    """A safe-operating map (see the module docstring).
+
+    Attributes
+    ----------
+    base : Config
+        The configuration at every point (its controller is replaced by each of
+        ``controllers`` at its default gains -- Table 1 for ``lqr``).
+    omega_d : sequence of float
+        Rotary speeds, rad/s.
+    f_0 : sequence of float
+        Applied WOBs, N.
+    cases_per_point : int
+        Monte Carlo cases per point.
+    seed : int
+        Seed of the formation draws.
+    controllers : sequence of str
+        Controller kinds, one map each; default open loop and LQR.
+    distributions, layers
+        The formation randomness, as in :class:`~drillstring.study.Study`.
+    chunk_size : int
+        Cases per chunk.
+    """
+
+    base: Config
+    omega_d: Sequence[float]
+    f_0: Sequence[float]
+    cases_per_point: int
+    seed: int
+    controllers: Sequence[str] = ("open_loop", "lqr")
+    distributions: Mapping[str, Distribution] = field(default_factory=dict)
+    layers: RandomLayers | None = None
+    chunk_size: int = 256
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "omega_d", tuple(float(v) for v in self.omega_d))
+        object.__setattr__(self, "f_0", tuple(float(v) for v in self.f_0))
+        controllers = tuple(self.controllers)
+        for kind in controllers:
+            if kind not in CONTROLLER_KINDS:
+                raise ConfigError(
+                    f"map.controllers: {kind!r} is not a controller kind; allowed"
+                    f" {CONTROLLER_KINDS}",
+                    field="map.controllers",
+                    value=kind,
+                    allowed=f"kinds among {CONTROLLER_KINDS}",
+                )
+        object.__setattr__(self, "controllers", controllers)
+        for kind in controllers:  # validate every study now, not half way through the run
+            self.study(kind)
+
+    def study(self, controller: str) -> Study:
+        """The sweep of one controller as a study."""
+        base = dataclasses.replace(self.base, controller=ControllerConfig(kind=controller))
+        n_points = len(self.omega_d) * len(self.f_0)
+        return Study(
+            base=base,
+            n_cases=n_points * self.cases_per_point,
+            seed=self.seed,
+            chunk_size=self.chunk_size,
+            distributions=self.distributions,
+            layers=self.layers,
+            sweep={"params.omega_d": self.omega_d, "params.f_0": self.f_0},
+        )
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], root: Path | None = None) -> SafeMap:
+        """From the TOML layout: ``[map]`` (``omega_d``, ``f_0`` lists, ``cases_per_point``,
+        ``seed``, optional ``controllers``, ``chunk_size``), ``[base]``, ``[distributions]``,
+        ``[layers]`` as in a study file."""
+        allowed = ("map", "base", "distributions", "layers")
+        for key in data:
+            if key not in allowed:
+                raise ConfigError(f"unknown key {key!r}; allowed: {', '.join(allowed)}", field=key)
+        head = dict(data.get("map", {}))
+        keys = ("omega_d", "f_0", "cases_per_point", "seed", "controllers", "chunk_size")
+        for key in head:
+            if key not in keys:
+                raise ConfigError(
+                    f"unknown key 'map.{key}'; allowed: {', '.join(keys)}", field=f"map.{key}"
+                )
+        for key in ("omega_d", "f_0", "cases_per_point", "seed"):
+            if key not in head:
+                raise ConfigError(f"map.{key} is required", field=f"map.{key}")
+        layers = data.get("layers")
+        return cls(
+            base=base_config(data.get("base", {}), root),
+            distributions=dict(data.get("distributions", {})),
+            layers=None if layers is None else RandomLayers.from_dict(layers),
+            **head,
+        )
+
+
+def load_map_spec(path: str | Path) -> SafeMap:
+    """Read a safe-map specification from a TOML file."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"cannot read map {str(path)!r}: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    return SafeMap.from_dict(data, root=path.parent)
+
+
+def run_map(
+    spec: SafeMap,
+    out_dir: str | Path,
+    *,
+    threads: int = 0,
+    client: Any = None,
+    progress: bool = True,
+) -> dict[str, StudyReport]:
+    """Run every controller's sweep into ``<out_dir>/<controller>/`` (resuming)."""
+    out_dir = Path(out_dir)
+    return {
+        kind: run_study(
+            spec.study(kind), out_dir / kind, threads=threads, client=client, progress=progress
+        )
+        for kind in spec.controllers
+    }
+
+
+def indicators(df: pd.DataFrame) -> pd.DataFrame:
+    """The per-case indicators (boolean columns of :data:`INDICATORS`) of a study DataFrame."""
+    return pd.DataFrame(
+        {
+            "stick_slip": (df["stick_fraction"] > 0) | (df["min_bit_speed"] < STICK_SPEED),
+            "bit_bounce": (df["n_lift_offs"] > 0).fillna(False).astype(bool),
+            "wall_impact": (df["n_impacts"] > 0).fillna(False).astype(bool),
+        },
+        index=df.index,
+    )
+
+
+def map_probabilities(df: pd.DataFrame) -> pd.DataFrame:
+    """Per point of a sweep study: ``omega_d``, ``f_0``, ``n_ok``, ``n_failed`` and
+    ``p_<indicator>`` over the finished cases (NaN where none finished)."""
+    flags = indicators(df).astype(float)
+    flags.loc[~df["ok"].to_numpy(dtype=bool)] = np.nan  # failed cases are left out
+    grouped = pd.concat(
+        [df[["point", "params.omega_d", "params.f_0", "ok"]], flags], axis=1
+    ).groupby("point", sort=True)
+    out = grouped[["params.omega_d", "params.f_0"]].first()
+    out.columns = ["omega_d", "f_0"]
+    out["n_ok"] = grouped["ok"].sum().astype(int)
+    out["n_failed"] = grouped["ok"].count() - out["n_ok"]
+    for name in INDICATORS:
+        out[f"p_{name}"] = grouped[name].mean()
+    return out.reset_index()
+
+
+def load_map(out_dir: str | Path, controllers: Sequence[str] | None = None) -> pd.DataFrame:
+    """The probabilities of every controller in ``out_dir`` (a ``controller`` column added)."""
+    out_dir = Path(out_dir)
+    if controllers is None:
+        controllers = [k for k in CONTROLLER_KINDS if (out_dir / k / "study.toml").exists()]
+    frames = []
+    for kind in controllers:
+        probs = map_probabilities(load_study(out_dir / kind))
+        probs.insert(0, "controller", kind)
+        frames.append(probs)
+    return pd.concat(frames, ignore_index=True)
+
+
+def _edges(values: np.ndarray) -> np.ndarray:
+    """Cell edges around sorted centres (midpoints, ends mirrored)."""
+    if values.size == 1:
+        return np.array([values[0] - 0.5, values[0] + 0.5])
+    mid = 0.5 * (values[1:] + values[:-1])
+    return np.concatenate(([2 * values[0] - mid[0]], mid, [2 * values[-1] - mid[-1]]))
+
+
+def plot_map(probs: pd.DataFrame, path: str | Path | None = None, title: str | None = None):
+    """Heat maps of the probabilities, one row per indicator, one column per controller,
+    with the paper's operating point marked; saved to ``path`` if given. Returns the figure."""
+    import matplotlib
+
+    if path is not None:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    kinds = list(dict.fromkeys(probs["controller"]))
+    fig, axes = plt.subplots(
+        len(INDICATORS),
+        len(kinds),
+        figsize=(4.6 * len(kinds) + 1.2, 3.3 * len(INDICATORS)),
+        squeeze=False,
+        sharex=True,
+        sharey=True,
+        constrained_layout=True,
+    )
+    mesh = None
+    for col, kind in enumerate(kinds):
+        sub = probs[probs["controller"] == kind]
+        omegas = np.unique(sub["omega_d"].to_numpy())
+        wobs = np.unique(sub["f_0"].to_numpy())
+        for row, (name, heading) in enumerate(INDICATORS.items()):
+            grid = (
+                sub.pivot(index="f_0", columns="omega_d", values=f"p_{name}")
+                .reindex(index=wobs, columns=omegas)
+                .to_numpy()
+            )
+            ax = axes[row, col]
+            mesh = ax.pcolormesh(
+                _edges(omegas),
+                _edges(wobs) / 1e3,
+                np.ma.masked_invalid(grid),
+                vmin=0.0,
+                vmax=1.0,
+                cmap="magma_r",
+                shading="flat",
+            )
+            for i, w in enumerate(wobs):
+                for j, o in enumerate(omegas):
+                    p = grid[i, j]
+                    if np.isfinite(p):
+                        ax.text(
+                            o,
+                            w / 1e3,
+                            f"{p:.2f}".lstrip("0") if p < 1 else "1",
+                            ha="center",
+                            va="center",
+                            fontsize=6.5,
+                            color="white" if p > 0.6 else "black",
+                        )
+            ax.plot(  # a ring, so that the cell's value stays legible
+                PAPER_POINT[0],
+                PAPER_POINT[1] / 1e3,
+                marker="o",
+                markersize=20,
+                markerfacecolor="none",
+                markeredgecolor="tab:cyan",
+                markeredgewidth=2.2,
+                linestyle="none",
+                label="paper (11.6 rad/s, 100 kN)",
+            )
+            ax.set_title(f"{heading}: {_TITLES.get(kind, kind)}", fontsize="medium")
+            if row == len(INDICATORS) - 1:
+                ax.set_xlabel(r"rotary speed $\omega_d$ (rad/s)")
+            if col == 0:
+                ax.set_ylabel(r"applied WOB $F_0$ (kN)")
+    if mesh is not None:
+        fig.colorbar(mesh, ax=axes, shrink=0.6, label="probability")
+    if title:
+        fig.suptitle(title)
+    if path is not None:
+        fig.savefig(path, dpi=130)
+    return fig
+
+
+# --- command line ---------------------------------------------------------------------------
+
+
+def add_map_arguments(parser: Any) -> None:
+    """The arguments of ``drillstring map CONFIG`` (for :func:`map_main`)."""
+    parser.add_argument("config", metavar="CONFIG", help="safe-map specification (TOML)")
+    parser.add_argument(
+        "--out",
+        metavar="DIR",
+        help="output directory (default: ./<CONFIG stem>): DIR/<controller>/ studies,"
+        " DIR/probabilities.csv, DIR/safe_map.png; rerun with the same DIR to resume",
+    )
+    parser.add_argument(
+        "--figure",
+        metavar="PATH",
+        help="where to write the heat maps (default DIR/safe_map.png; .pdf/.svg also work)",
+    )
+    add_run_arguments(parser)
+
+
+def map_main(args: Any) -> int:
+    """``drillstring map CONFIG``: run (or resume) every controller's sweep, write the
+    probabilities table and the heat maps. Exit code 0, or 2 if the output directory holds
+    another study; :class:`ConfigError` propagates."""
+    import sys
+
+    spec = load_map_spec(args.config)
+    out = Path(args.out) if args.out else Path(Path(args.config).stem)
+    quiet = getattr(args, "quiet", False)
+    try:
+        with dask_client(args.scheduler) as client:
+            run_map(spec, out, threads=args.threads, client=client, progress=not quiet)
+    except StudyError as exc:
+        print(f"drillstring: error: {exc}", file=sys.stderr)
+        return 2
+    probs = load_map(out, spec.controllers)
+    probs.to_csv(out / "probabilities.csv", index=False)
+    figure = Path(args.figure) if args.figure else out / "safe_map.png"
+    figure.parent.mkdir(parents=True, exist_ok=True)
+    plot_map(probs, figure)
+    at = probs[(probs["omega_d"] == PAPER_POINT[0]) & (probs["f_0"] == PAPER_POINT[1])]
+    for row in at.itertuples():
+        print(
+            f"{row.controller} at the paper's point: P(stick-slip) = {row.p_stick_slip:.2f},"
+            f" P(bit bounce) = {row.p_bit_bounce:.2f}, P(wall impact) = {row.p_wall_impact:.2f}"
+        )
+    n_failed = int(probs["n_failed"].sum())
+    print(
+        f"{len(probs)} points x {spec.cases_per_point} cases in {out}/, {n_failed} failed;"
+        f" figure {figure}, table {out / 'probabilities.csv'}"
+    )
+    return 0
