@@ -57,6 +57,16 @@ exit codes: 0 ok, 2 bad usage or configuration, 3 integration failure, 1 interna
 """
 
 
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Wraps one-paragraph descriptions to the terminal; keeps multi-line text (the examples
+    of the epilogs) as written."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if "\n" in text:
+            return super()._fill_text(text, width, indent)
+        return argparse.HelpFormatter._fill_text(self, text, width, indent)
+
+
 class _UsageError(Exception):
     """A bad command line or output path: exit code 2 with this message."""
 
@@ -579,11 +589,11 @@ def build_parser() -> argparse.ArgumentParser:
         " drillstring (the lumped model of 'Fully coupled vibrations of actively controlled"
         " drillstrings', integrated in Rust).",
         epilog=_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=_Formatter,
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    raw = argparse.RawDescriptionHelpFormatter
+    raw = _Formatter
 
     p = sub.add_parser(
         "simulate",
