@@ -2,9 +2,12 @@
 //! mapping of core errors to the package's Python exceptions.
 
 use drillcore::model::formation::LAYER_FIELDS;
+use drillcore::model::observer::{matrix_from_row_major, N_MEAS, N_OBS};
 use drillcore::model::{
-    Controller, Formation, Layer, ModelError, ModelOptions, Params, TobModel, WallModel,
+    Controller, Formation, Layer, ModelError, ModelOptions, ObserverController, ObserverError,
+    ObserverStart, Params, TobModel, WallModel,
 };
+use numpy::{PyArrayDyn, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -127,14 +130,21 @@ pub fn to_py_err(py: Python<'_>, e: &ModelError) -> PyErr {
                 allowed,
             )
         }
-        ModelError::InvalidObserver(ref o) => config_error(
-            py,
-            "ConfigError",
-            o.to_string(),
-            "controller",
-            None,
-            "a valid observer",
-        ),
+        ModelError::InvalidObserver(ref o) => {
+            let key = format!("observer.{}", o.name());
+            let value = match *o {
+                ObserverError::NonFinite { value, .. } => Some(value),
+                ObserverError::Shape { .. } => None,
+            };
+            config_error(
+                py,
+                "ConfigError",
+                o.to_string(),
+                &key,
+                value,
+                "see the message",
+            )
+        }
         ModelError::Solve(ref s) => pyo3::exceptions::PyRuntimeError::new_err(s.to_string()),
     }
 }
@@ -145,8 +155,33 @@ pub fn failure_kind(e: &ModelError) -> &'static str {
 }
 
 /// Reads the configuration dict. Missing keys take their defaults (Table 1, `ModelOptions`).
+/// `controller.kind = "lqr_observer"` is rejected (naming `controller.kind`): it needs the
+/// observer matrices, which only `simulate(config, observer)` takes ([`core_config_observed`]).
 pub fn core_config(d: &Bound<'_, PyDict>) -> PyResult<(Params, ModelOptions)> {
+    let (p, o, observer_gains) = core_config_observed(d)?;
+    if observer_gains.is_some() {
+        return Err(config_error(
+            d.py(),
+            "ConfigError",
+            "controller.kind = \"lqr_observer\" needs the observer matrices: it runs only in \
+             simulate(config, observer)"
+                .into(),
+            "controller.kind",
+            None,
+            "open_loop, lqr, pi, torque_feedback",
+        ));
+    }
+    Ok((p, o))
+}
+
+/// [`core_config`] that also accepts `controller.kind = "lqr_observer"`: then the third value
+/// holds the Eq. 21 gains K_1..K_5 acting on the observer's estimate, and `controller` of the
+/// options is left at `OpenLoop` (unused by the observer loop).
+pub fn core_config_observed(
+    d: &Bound<'_, PyDict>,
+) -> PyResult<(Params, ModelOptions, Option<[f64; 5]>)> {
     let py = d.py();
+    let mut observer_gains = None;
     let mut p = Params::table1();
     let mut o = ModelOptions::default();
     let names: Vec<&str> = p.fields().iter().map(|(n, _)| *n).collect();
@@ -242,6 +277,16 @@ pub fn core_config(d: &Bound<'_, PyDict>) -> PyResult<(Params, ModelOptions)> {
     if let Some(kind) = text("controller.kind")? {
         o.controller = match kind.as_str() {
             "open_loop" => Controller::OpenLoop,
+            "lqr_observer" => {
+                observer_gains = Some([
+                    gain("k1")?,
+                    gain("k2")?,
+                    gain("k3")?,
+                    gain("k4")?,
+                    gain("k5")?,
+                ]);
+                Controller::OpenLoop
+            }
             "lqr" => Controller::StateFeedback {
                 k: [
                     gain("k1")?,
@@ -261,7 +306,7 @@ pub fn core_config(d: &Bound<'_, PyDict>) -> PyResult<(Params, ModelOptions)> {
                 kt: gain("kt")?,
             },
             other => {
-                let allowed = "open_loop, lqr, pi, torque_feedback";
+                let allowed = "open_loop, lqr, lqr_observer, pi, torque_feedback";
                 return Err(config_error(py, "ConfigError", format!("controller.kind = {other:?} is not supported by the core; allowed: {allowed}"), "controller.kind", None, allowed));
             }
         };
@@ -339,7 +384,104 @@ pub fn core_config(d: &Bound<'_, PyDict>) -> PyResult<(Params, ModelOptions)> {
     if let Some(v) = num("model.bit_contact")? {
         o.bit_contact = v != 0.0;
     }
-    Ok((p, o))
+    Ok((p, o, observer_gains))
+}
+
+/// Keys of the observer dict of `simulate(config, observer)`.
+const OBSERVER_KEYS: [&str; 6] = ["A", "B", "C", "L", "w", "z0"];
+
+/// The observer dict `{A (6, 6), B (6,) or (6, 1), C (4, 6), L (6, 4), w (6,), z0 (6,)
+/// optional}` (numpy arrays or nested sequences of numbers) and the gains → the core's
+/// [`ObserverController`]. Without `z0` the observer starts from the off-bottom steady state
+/// ([`ObserverStart::OffBottom`]). Bad keys, shapes or entries raise `ConfigError` (a
+/// `ValueError`) naming `observer.<key>`, e.g. "observer.A: expected (6, 6) but found (5, 5)".
+pub fn observer_config(obs: &Bound<'_, PyDict>, k: [f64; 5]) -> PyResult<ObserverController> {
+    let py = obs.py();
+    for key in obs.keys() {
+        let name = key.str()?.to_string();
+        if !key.is_instance_of::<PyString>() || !OBSERVER_KEYS.contains(&name.as_str()) {
+            let allowed = OBSERVER_KEYS.join(", ");
+            return Err(config_error(
+                py,
+                "ConfigError",
+                format!("unknown observer key {name:?}; allowed: {allowed}"),
+                &format!("observer.{name}"),
+                None,
+                &allowed,
+            ));
+        }
+    }
+    let numpy = py.import("numpy")?;
+    // (shape, row-major data) of observer[name], or None if absent.
+    let array = |name: &'static str| -> PyResult<Option<(Vec<usize>, Vec<f64>)>> {
+        let Some(v) = obs.get_item(name)? else {
+            return Ok(None);
+        };
+        let key = format!("observer.{name}");
+        let type_error = || {
+            config_error(
+                py,
+                "ConfigTypeError",
+                format!("{key} must be an array of real numbers"),
+                &key,
+                None,
+                "an array of real numbers",
+            )
+        };
+        let arr = numpy
+            .call_method1("asarray", (v, "float64"))
+            .map_err(|_| type_error())?;
+        let arr = arr
+            .cast_into::<PyArrayDyn<f64>>()
+            .map_err(|_| type_error())?;
+        let ro = arr.readonly();
+        let view = ro.as_array();
+        Ok(Some((
+            view.shape().to_vec(),
+            view.iter().copied().collect(),
+        )))
+    };
+    let required = |name: &'static str| -> PyResult<(Vec<usize>, Vec<f64>)> {
+        array(name)?.ok_or_else(|| {
+            config_error(
+                py,
+                "ConfigError",
+                format!(
+                    "observer.{name} is missing; the observer dict needs A (6, 6), B (6,), \
+                     C (4, 6), L (6, 4) and w (6,) (Config.observer_arrays())"
+                ),
+                &format!("observer.{name}"),
+                None,
+                "A, B, C, L, w",
+            )
+        })
+    };
+    let err = |e: ObserverError| to_py_err(py, &ModelError::from(e));
+    let (s, v) = required("A")?;
+    let a = matrix_from_row_major::<N_OBS, N_OBS>("A", &s, &v).map_err(err)?;
+    let (s, v) = required("B")?;
+    let b = matrix_from_row_major::<N_OBS, 1>("B", &s, &v).map_err(err)?;
+    let (s, v) = required("C")?;
+    let c = matrix_from_row_major::<N_MEAS, N_OBS>("C", &s, &v).map_err(err)?;
+    let (s, v) = required("L")?;
+    let l = matrix_from_row_major::<N_OBS, N_MEAS>("L", &s, &v).map_err(err)?;
+    let (s, v) = required("w")?;
+    let w = matrix_from_row_major::<N_OBS, 1>("w", &s, &v).map_err(err)?;
+    let start = match array("z0")? {
+        None => ObserverStart::OffBottom,
+        Some((s, v)) => {
+            ObserverStart::Given(matrix_from_row_major::<N_OBS, 1>("z0", &s, &v).map_err(err)?)
+        }
+    };
+    Ok(ObserverController {
+        a,
+        b,
+        c,
+        l,
+        w,
+        k,
+        start,
+    })
 }
 
 /// One layer of a formation template: the [`LAYER_FIELDS`] values, NaN meaning "the value

@@ -17,7 +17,9 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use config::{core_config, formation_config, to_py_err};
+use config::{
+    config_error, core_config, core_config_observed, formation_config, observer_config, to_py_err,
+};
 
 fn mode_name(m: ContactMode) -> &'static str {
     match m {
@@ -29,13 +31,58 @@ fn mode_name(m: ContactMode) -> &'static str {
 }
 
 /// Runs one simulation; returns a dict of numpy arrays and plain values (see `_drillcore.pyi`).
+/// `observer` (the matrices of `Config.observer_arrays()`) is required for
+/// `controller.kind = "lqr_observer"` and rejected for the other kinds (an empty dict counts as
+/// none); with it `signals["bit_speed_estimate"]` holds the estimated bit speed.
 #[pyfunction]
-fn simulate<'py>(py: Python<'py>, config: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
-    let (params, opts) = core_config(config)?;
+#[pyo3(signature = (config, observer=None))]
+fn simulate<'py>(
+    py: Python<'py>,
+    config: &Bound<'py, PyDict>,
+    observer: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (params, opts, observer_gains) = core_config_observed(config)?;
     let formation = formation_config(config, &params)?;
-    let sim = py
-        .detach(|| model::simulate_formation(&params, &opts, &formation))
-        .map_err(|e| to_py_err(py, &e))?;
+    let observer = observer.filter(|o| !o.is_empty());
+    let sim = match (observer_gains, observer) {
+        (None, None) => py.detach(|| model::simulate_formation(&params, &opts, &formation)),
+        (Some(k), Some(obs)) => {
+            let obs = observer_config(obs, k)?;
+            py.detach(|| model::simulate_observed_formation(&params, &opts, &formation, &obs))
+        }
+        (Some(_), None) => {
+            return Err(config_error(
+                py,
+                "ConfigError",
+                "controller.kind = \"lqr_observer\" needs the observer matrices: \
+                 simulate(config, observer) with observer = Config.observer_arrays() \
+                 (keys A, B, C, L, w)"
+                    .into(),
+                "controller.kind",
+                None,
+                "an observer dict",
+            ))
+        }
+        (None, Some(_)) => {
+            let kind = config
+                .get_item("controller.kind")?
+                .map(|v| v.str().map(|s| s.to_string()))
+                .transpose()?
+                .unwrap_or_else(|| "open_loop".into());
+            return Err(config_error(
+                py,
+                "ConfigError",
+                format!(
+                    "observer matrices were given but controller.kind = {kind:?} does not use \
+                     them; set controller.kind = \"lqr_observer\" or pass observer=None"
+                ),
+                "controller.kind",
+                None,
+                "lqr_observer",
+            ));
+        }
+    }
+    .map_err(|e| to_py_err(py, &e))?;
     simulation_to_dict(py, &sim)
 }
 
@@ -63,6 +110,13 @@ fn simulation_to_dict<'py>(py: Python<'py>, sim: &Simulation) -> PyResult<Bound<
         signals.set_item(name, PyArray1::from_slice(py, v))?;
     }
     signals.set_item("contact_mode", PyArray1::from_slice(py, &g.contact_mode))?;
+    // Only the observer loop has an estimate; other runs keep equal-length signal columns.
+    if !g.bit_speed_estimate.is_empty() {
+        signals.set_item(
+            "bit_speed_estimate",
+            PyArray1::from_slice(py, &g.bit_speed_estimate),
+        )?;
+    }
     out.set_item("signals", signals)?;
 
     out.set_item("events", events_to_dict(py, &sim.events)?)?;

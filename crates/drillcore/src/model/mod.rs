@@ -34,7 +34,8 @@ pub use bit::TobModel;
 pub use drive::{Controller, TABLE1_GAINS};
 pub use formation::{Formation, Interface, Layer};
 pub use observer::{
-    simulate_observed, ObservedDrillstring, ObserverController, ObserverError, ObserverStart,
+    simulate_observed, simulate_observed_formation, ObservedDrillstring, ObserverController,
+    ObserverError, ObserverStart,
 };
 pub use params::{CriticalFrequencies, Derived, Params};
 pub use rhs::{accelerations, collar_kinetic_energy, total_energy, Rates, WallContact};

@@ -44,7 +44,7 @@ use super::simulate::{
     integrator_options, output_times, record_with, summarise, Drillstring, Simulation,
 };
 use super::state::{idx, State};
-use super::{Controller, Model, ModelError, ModelOptions, Params};
+use super::{Controller, Formation, Model, ModelError, ModelOptions, Params};
 
 /// Number of model states (the first components of [`ObservedState`]).
 pub const N_MODEL: usize = 11;
@@ -113,6 +113,15 @@ pub enum ObserverError {
         /// The rejected value.
         value: f64,
     },
+}
+
+impl ObserverError {
+    /// Name of the rejected matrix (`A`, `B`, `C`, `L`, `w`, `z0`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            ObserverError::Shape { name, .. } | ObserverError::NonFinite { name, .. } => name,
+        }
+    }
 }
 
 /// Writes a shape like numpy does: `(6, 6)`, `(6,)`, `()`.
@@ -290,9 +299,16 @@ pub struct ObservedDrillstring {
 impl ObservedDrillstring {
     /// Wraps `model`; the voltage law is the observer's, `model.options.controller` is unused.
     pub fn new(model: Model, observer: ObserverController) -> Self {
-        let open_loop_voltage = model.derived.n_k_m * model.params.omega_d;
+        Self::wrap(Drillstring::new(model), observer)
+    }
+
+    /// Wraps a hybrid system (e.g. one of [`Drillstring::with_formation`]); its controller is
+    /// unused.
+    pub fn wrap(inner: Drillstring, observer: ObserverController) -> Self {
+        let m = &inner.model;
+        let open_loop_voltage = m.derived.n_k_m * m.params.omega_d;
         Self {
-            inner: Drillstring::new(model),
+            inner,
             observer,
             open_loop_voltage,
         }
@@ -387,13 +403,24 @@ pub fn simulate_observed(
     opts: &ModelOptions,
     observer: &ObserverController,
 ) -> Result<Simulation, ModelError> {
+    simulate_observed_formation(params, opts, &Formation::Homogeneous, observer)
+}
+
+/// [`simulate_observed`] drilling `formation` (as [`super::simulate_formation`]).
+pub fn simulate_observed_formation(
+    params: &Params,
+    opts: &ModelOptions,
+    formation: &Formation,
+    observer: &ObserverController,
+) -> Result<Simulation, ModelError> {
     observer.validate()?;
     let opts = ModelOptions {
         controller: Controller::OpenLoop,
         ..*opts
     };
-    let model = Model::new(*params, opts)?;
-    let mut sys = ObservedDrillstring::new(model, *observer);
+    let inner = Drillstring::with_formation(params, &opts, formation)?;
+    let model = inner.model;
+    let mut sys = ObservedDrillstring::wrap(inner, *observer);
     let y0 = sys.initial_state();
     let times = output_times(opts.t_end, opts.output_dt);
     let iopts = integrator_options::<N_OBSERVED>(&opts);
