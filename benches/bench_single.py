@@ -60,7 +60,9 @@ def _project_entries() -> tuple[dict, str]:
     ``"project (binding)"`` is the extension call underneath it,
     ``drillstring._drillcore.simulate(config.to_core_dict())`` (returns a dict), which shows
     what the Python wrapping costs. While the API does not exist only the binding is used, as
-    ``"project"``.
+    ``"project"``. ``"project (summary only)"`` is one case of the batch engine
+    (``_drillcore.simulate_batch``, one thread): the same integration and summary on the
+    output grid, but no time series stored or returned.
     """
     try:
         import drillstring
@@ -78,14 +80,26 @@ def _project_entries() -> tuple[dict, str]:
     def binding(c):
         return _drillcore.simulate(c.to_core_dict())
 
+    entries = {}
     try:
-        api = drillstring.simulate
+        entries["project"] = drillstring.simulate
+        entries["project (binding)"] = binding
+        why = f"drillstring.simulate and drillstring._drillcore.simulate from {where}"
     except AttributeError:
-        return ({"project": binding},
-                f"drillstring._drillcore.simulate (binding; no drillstring.simulate yet) "
-                f"from {where}")
-    return ({"project": api, "project (binding)": binding},
-            f"drillstring.simulate and drillstring._drillcore.simulate from {where}")
+        entries["project"] = binding
+        why = f"drillstring._drillcore.simulate (binding; no drillstring.simulate yet) from {where}"
+    if hasattr(_drillcore, "simulate_batch"):
+        def summary_only(c):
+            cols = _drillcore.simulate_batch(c.to_core_dict(), {}, 1)
+            row = {k: (v[0] if len(v) else None) for k, v in cols.items()}
+            stats = {k: int(row[k]) for k in ("n_rhs", "n_accepted", "n_rejected", "n_events")}
+            summary = {k: row.get(k) for k in METRICS}
+            failure = None if row["ok"] else f"{row['failure_kind']}: {row['failure_message']}"
+            return {"stats": stats, "summary": summary, "failure": failure}
+
+        entries["project (summary only)"] = summary_only
+        why += "; summary-only runs through drillstring._drillcore.simulate_batch (1 case)"
+    return entries, why
 
 
 def project_available() -> tuple[bool, str]:
