@@ -308,3 +308,36 @@ def test_compare_needs_configs_or_paper(capsys):
     assert code == 2 and "--paper" in assert_one_clean_line(err)
     code, _, err = run(capsys, "compare", "paper", "--paper")
     assert code == 2 and "not both" in assert_one_clean_line(err)
+
+
+# --- study, map (implemented in drillstring.study / drillstring.safemap) -------------------------
+
+
+@pytest.mark.parametrize(("command", "module"), [("study", "study"), ("map", "safemap")])
+def test_study_and_map_are_wired(capsys, command, module):
+    with pytest.raises(SystemExit) as exc:
+        cli.main([command, "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert f"usage: drillstring {command}" in out and "--threads" in out and "--scheduler" in out
+    code, _, err = run(capsys, command, "missing-spec.toml")
+    assert code == 2
+    assert "missing-spec.toml" in assert_one_clean_line(err)
+
+
+def test_external_commands_are_listed_but_imported_only_when_chosen(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["--help"])
+    out = capsys.readouterr().out
+    assert "study" in out and "map" in out
+    parser = cli.build_parser(["info", "paper"])
+    args = parser.parse_args(["info", "paper"])
+    assert args.func is cli._cmd_info
+
+
+def test_an_external_command_that_cannot_be_imported_exits_2(capsys, monkeypatch):
+    monkeypatch.setitem(cli._EXTERNAL, "study", ("drillstring.no_such_module",
+                                                  *cli._EXTERNAL["study"][1:]))  # fmt: skip
+    code, _, err = run(capsys, "study", "spec.toml")
+    assert code == 2
+    assert "drillstring study is not available" in assert_one_clean_line(err)

@@ -50,6 +50,8 @@ examples:
   drillstring info my_rig.toml               Appendix A quantities, critical frequencies
   drillstring compare --paper --out cmp/     open loop, PI, torque feedback, LQR, LQR+observer
   drillstring compare a.toml b.toml          any configurations side by side
+  drillstring study examples/study_formation.toml --out runs/formation   Monte Carlo
+  drillstring map examples/study_safe_map.toml --out runs/map   safe (omega_d, F_0) map
 
 CONFIG is a TOML file (see examples/) or a preset: {", ".join(PRESETS)}.
 
@@ -554,8 +556,60 @@ def _save_csv(table, path: Path) -> None:
 # --- parser -------------------------------------------------------------------------------------
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser (exposed for documentation and tests)."""
+#: Commands implemented in other modules, imported only when chosen (they pull in pyarrow and
+#: friends): name -> (module, function adding the arguments, main(args) -> exit code, help,
+#: description).
+_EXTERNAL = {
+    "study": (
+        "drillstring.study",
+        "add_study_arguments",
+        "study_main",
+        "Monte Carlo study over formation randomness (resumable)",
+        "Run (or resume) a Monte Carlo study over formation randomness described by a TOML"
+        " specification; results are chunked Parquet files in the output directory"
+        " (see drillstring.study).",
+    ),
+    "map": (
+        "drillstring.safemap",
+        "add_map_arguments",
+        "map_main",
+        "safe operating map over (omega_d, F_0)",
+        "Sweep the desired speed and the applied WOB with Monte Carlo over the formation for"
+        " each controller; write the probabilities of stick-slip, bit bounce and wall impact"
+        " per point and their heat maps (see drillstring.safemap).",
+    ),
+}
+
+
+def _add_external(sub, name: str, parents: list, chosen: str | None) -> None:
+    module_name, add, main_name, help_line, description = _EXTERNAL[name]
+    p = sub.add_parser(name, parents=parents, help=help_line, description=description,
+                       formatter_class=_Formatter)  # fmt: skip
+    if chosen != name:
+        return  # not parsed: only the chosen subcommand's arguments are needed
+    try:
+        import importlib
+
+        module = importlib.import_module(module_name)
+        getattr(module, add)(p)
+        command_main = getattr(module, main_name)
+    except (ImportError, AttributeError) as exc:
+        reason = f"{type(exc).__name__}: {exc}"
+        p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+
+        def unavailable(args: argparse.Namespace) -> int:
+            raise _UsageError(
+                f"drillstring {name} is not available in this installation ({reason})"
+            )
+
+        p.set_defaults(func=unavailable)
+        return
+    p.set_defaults(func=command_main)
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser (exposed for documentation and tests). ``argv`` is only looked at
+    for which external command (``study``, ``map``) to import."""
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("-q", "--quiet", action="store_true", help="no progress messages on stderr")
     common.add_argument(
@@ -695,6 +749,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--paper", action="store_true", help="the five controllers on the Table 1 case")
     p.add_argument("--out", metavar="DIR", help="directory for the figure and the CSV table")
     p.set_defaults(func=_cmd_compare)
+
+    chosen = next((a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")),
+                  None)  # fmt: skip
+    for name in _EXTERNAL:
+        _add_external(sub, name, [common], chosen)
     return parser
 
 
@@ -709,7 +768,7 @@ def _version() -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``drillstring`` console script; returns the exit code."""
-    parser = build_parser()
+    parser = build_parser(argv)
     args = parser.parse_args(argv)  # exits 2 on bad usage, 0 on --help
     try:
         return args.func(args)
