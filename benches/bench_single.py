@@ -3,8 +3,9 @@ and a numba-compiled Dormand-Prince, on the same model, tolerances and events.
 
 Cases: the 30 s Table 1 run, open loop and closed loop (Eq. 21 with the Table 1 gains), rtol
 1e-6, atol 1e-9, max_step 0.05 s, outputs on a 1 ms grid, summary metrics from the outputs.
-Runs are interleaved (one of each implementation per round, the order rotated every round) and
-the median wall time per implementation is reported, so drift hits all alike.
+Runs are interleaved (every implementation in every round; the fast ones, below 50 ms, several
+times per round, cycling through them with the order rotated) and the median wall time per
+implementation is reported, so drift hits all alike.
 
     python benches/bench_single.py                 # everything (needs the installed wheel)
     python benches/bench_single.py --peers-only    # scipy and numba only
@@ -193,20 +194,29 @@ def runners(peers_only: bool, methods) -> dict:
 
 
 def measure(case: str, run: dict, rounds: int, fast_repeats: int, log) -> dict:
-    """Interleaved rounds; fast implementations (< 50 ms) run ``fast_repeats`` times a round."""
+    """Interleaved rounds. One untimed run of each implementation first (warm caches, and tells
+    the fast ones, below 50 ms, from the slow); then each round runs every slow implementation
+    once and cycles ``fast_repeats`` times through the fast ones, the order rotated every time,
+    so that drift and contention hit all alike."""
     names = list(run)
+    last = {name: run[name](case) for name in names}
+    fast = [n for n in names if last[n]["wall_time"] < 0.05]
+    slow = [n for n in names if n not in fast]
     times = {n: [] for n in names}
-    last = {}
+
+    def once(name):
+        res = run[name](case)
+        times[name].append(res["wall_time"])
+        last[name] = res
+
     for r in range(rounds):
-        order = names[r % len(names):] + names[:r % len(names)]
-        for name in order:
-            reps = 1
-            if last.get(name) is not None and last[name]["wall_time"] < 0.05:
-                reps = fast_repeats
-            for _ in range(reps):
-                res = run[name](case)
-                times[name].append(res["wall_time"])
-                last[name] = res
+        k = r % max(len(slow), 1)
+        for name in slow[k:] + slow[:k]:
+            once(name)
+        for j in range(fast_repeats):
+            k = (r * fast_repeats + j) % max(len(fast), 1)
+            for name in fast[k:] + fast[:k]:
+                once(name)
         log(f"  round {r + 1}/{rounds} done")
     out = {}
     for name in names:
