@@ -357,3 +357,10 @@ def test_random_layered_formation_runs_through_the_engine(tmp_path):
     assert list(raw["events"]["kind"]).count("layer_change") == 2
     for name in SUMMARY_METRICS:
         assert row[name] == raw["summary"][name], name
+
+
+def test_a_study_without_random_inputs_runs_every_case(tmp_path):
+    study = Study(base=short(), n_cases=3, seed=0, chunk_size=2)
+    run_study(study, tmp_path, progress=False)
+    df = load_study(tmp_path)
+    assert len(df) == 3 and df["ok"].all() and df["peak_bit_speed"].nunique() == 1

@@ -435,7 +435,10 @@ def _run_engine(
 def _engine_overrides(study: Study, inputs: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The per-case scalar keys the engine reads: the sweep and drawn configuration keys."""
     keys = (*study.sweep, *study.distributions)
-    return {k: np.ascontiguousarray(inputs[k], dtype=float) for k in keys}
+    out = {k: np.ascontiguousarray(inputs[k], dtype=float) for k in keys}
+    if not out and study.layers is None:  # nothing varies: the engine still needs the count
+        out["params.f_0"] = np.full(len(inputs["case"]), study.base.params.f_0)
+    return out
 
 
 def _engine_formation(
