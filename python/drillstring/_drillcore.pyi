@@ -31,8 +31,18 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 BoolArray = npt.NDArray[np.bool_]
 
-def simulate(config: dict[str, Any]) -> dict[str, Any]:
-    """One run. Returns ``t`` (n,), ``states`` (n, 11) in ``state_names`` order,
+def simulate(
+    config: dict[str, Any], observer: dict[str, npt.ArrayLike] | None = None
+) -> dict[str, Any]:
+    """One run. ``observer`` (``Config.observer_arrays()``: ``A`` (6, 6), ``B`` (6,) or (6, 1),
+    ``C`` (4, 6), ``L`` (6, 4), ``w`` (6,), optional ``z0`` (6,), the observer's start; default
+    the off-bottom steady state) is required for ``controller.kind = "lqr_observer"`` (else
+    ``ConfigError`` naming ``controller.kind``) and rejected for the other kinds; an empty dict
+    counts as none. Bad shapes or entries raise ``ConfigError`` (a ``ValueError``) such as
+    "observer.A: expected (6, 6) but found (5, 5)". Observer runs add
+    ``signals["bit_speed_estimate"]`` (rad/s).
+
+    Returns ``t`` (n,), ``states`` (n, 11) in ``state_names`` order,
     ``signals`` (dict of (n,) arrays), ``events`` (columnar dict: ``kind`` in ``"impact",
     "lift_off", "touch_down", "contact_mode", "layer_change"``, ``t``, ``approach_velocity``,
     ``p_r``, ``p_theta``, ``rolling``, ``from``, ``to``, ``layer``; entries that do not apply are
