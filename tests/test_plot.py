@@ -224,3 +224,15 @@ def test_palette_pngs_are_smaller_and_checked(tmp_path, open_loop):
     assert small.stat().st_size < 0.7 * full.stat().st_size
     with pytest.raises(ValueError, match="palette"):
         plot.save_figures({"x": fig}, tmp_path, palette=1)
+
+
+def test_the_observer_estimate_is_drawn_with_the_bit_speed():
+    try:
+        res = _run("lqr_observer", 5.0)
+    except (ds.ConfigError, TypeError) as exc:  # a core without the observer loop
+        pytest.skip(f"lqr_observer not supported by the installed core: {exc}")
+    ax = plot.plot_speeds(res)
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    estimate = lines["bit speed estimate (observer)"]
+    np.testing.assert_array_equal(estimate.get_ydata(), res["bit_speed_estimate"])
+    assert "LQR on observer estimate" in plot.case_title(res.config)

@@ -378,9 +378,10 @@ COMPARE_SIGNALS = {
 }
 
 
-#: Line colours of the runs in :func:`compare_figure`: the first (the reference, usually the
-#: open loop) dark grey, then the default colour cycle without its blue.
-_RUN_COLOURS = ("0.3", "C1", "C2", "C3", "C0", "C4", "C5", "C6", "C8", "C9")
+#: Line colours and styles of the runs in :func:`compare_figure`: the first (the reference,
+#: usually the open loop) grey, then the colour cycle without its blue; from the fifth run on
+#: dashed, so that two runs that nearly coincide (LQR with and without the observer) both show.
+_RUN_COLOURS = ("0.45", "C1", "C2", "C3", "C0", "C4", "C5", "C6", "C8", "C9")
 
 
 def compare_figure(
@@ -421,6 +422,7 @@ def compare_figure(
     for i, (label, res) in enumerate(runs):
         style = {
             "color": _RUN_COLOURS[i % len(_RUN_COLOURS)],
+            "ls": "-" if i < 4 else "--",
             "lw": 1.0 if i == 0 else 0.8,
             "zorder": 2 + i,
             "alpha": 0.8 if i == 0 else 0.9,
