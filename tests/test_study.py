@@ -193,10 +193,14 @@ def test_dask_local_cluster_gives_identical_parquet(tmp_path):
         distributed.Client(cluster) as client,
     ):
         report = run_study(study, tmp_path / "dask", client=client, progress=False)
-    assert sorted(report.computed) == list(range(4))
-    pd.testing.assert_frame_equal(
-        load_study(tmp_path / "local"), load_study(tmp_path / "dask"), check_exact=True
-    )
+        # More chunks than tasks in flight: submitted as others complete.
+        one_by_one = run_study(
+            study, tmp_path / "dask1", client=client, progress=False, max_in_flight=1
+        )
+    assert sorted(report.computed) == sorted(one_by_one.computed) == list(range(4))
+    local = load_study(tmp_path / "local")
+    pd.testing.assert_frame_equal(local, load_study(tmp_path / "dask"), check_exact=True)
+    pd.testing.assert_frame_equal(local, load_study(tmp_path / "dask1"), check_exact=True)
 
 
 class Interrupt(Exception):

@@ -47,6 +47,7 @@ Engine
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
 import os
@@ -697,6 +698,10 @@ def run_study(
                 on_chunk(ChunkDone(chunk, table.num_rows, n_failed, False, path))
     finally:
         bar.close()
+    done = sorted(report.computed + report.skipped)
+    if done != list(range(study.n_chunks)):  # a safety net: every chunk exactly once
+        missing = sorted(set(range(study.n_chunks)) - set(done))
+        raise StudyError(f"{out_dir}: chunks {missing} were not completed")
     return report
 
 
@@ -716,16 +721,17 @@ def _execute(
     if max_in_flight is None:
         max_in_flight = 2 * max(1, sum(client.nthreads().values()))
     task_threads = threads if threads > 0 else 1
-    spec_future = client.scatter(spec, broadcast=True)
     pending = iter(chunks)
     running: dict[str, tuple[int, Any]] = {}
 
     def submit(chunk: int) -> Any:
-        fut = client.submit(run_chunk, spec_future, chunk, task_threads, pure=False)
+        # The specification is a few kB of plain data: sent with each task (no scatter, whose
+        # hashed key two runs of one study would share and release under each other).
+        fut = client.submit(run_chunk, spec, chunk, task_threads, pure=False)
         running[fut.key] = (chunk, fut)
         return fut
 
-    window = as_completed([submit(c) for c, _ in zip(pending, range(max_in_flight), strict=False)])
+    window = as_completed([submit(c) for c in itertools.islice(pending, max_in_flight)])
     try:
         for fut in window:
             table = fut.result()
