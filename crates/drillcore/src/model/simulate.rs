@@ -729,12 +729,30 @@ pub struct Sample {
     pub contact_mode: u8,
 }
 
+/// The summary sample at (t, y) without the full right-hand side: the WOB is Eq. 9 exactly as
+/// `accelerations` computes it (same surface expression, so bitwise equal).
 fn sample(s: &Drillstring, t: f64, y: &State) -> Sample {
     let m = &s.model;
-    let f = accelerations(m, t, y, s.voltage(t, y), s.contact());
+    let p = &m.params;
+    let wob = if m.options.bit_contact {
+        let phi = y[idx::PHI];
+        let surface = if m.n_b_is_one {
+            p.s_0 * phi.sin_cos().0
+        } else {
+            bit::surface(p, phi)
+        };
+        let f = bit::wob(p, y[idx::AX], surface);
+        if f > 0.0 {
+            f
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
     Sample {
         t,
-        wob: f.wob,
+        wob,
         bit_speed: y[idx::PHI_DOT],
         table_speed: y[idx::PHI_RT_DOT],
         top_torque: m.derived.k_t * (y[idx::PHI_RT] - y[idx::PHI]),
