@@ -111,10 +111,22 @@ def test_axial_panel_shows_the_bit_and_the_formation_surface(open_loop):
     assert np.any(lines["bit displacement x"].get_ydata() < s)
 
 
-def test_lateral_panels_draw_the_wall_and_mark_the_impacts(closed_loop):
-    fig = plot.figure_set(closed_loop)["lateral"]
+@pytest.fixture(scope="module")
+def impacting() -> ds.Result:
+    # docs/model.md, "Impact / sustained-contact case": whirl near resonance, many impacts
+    res = ds.simulate(
+        ds.loads("[params]\nomega_d = 6.5\ne_0 = 0.03\n[run]\nt_end = 15.0\ndt = 0.01")
+    )
+    assert res.ok and res.summary["n_impacts"] >= 5
+    return res
+
+
+@pytest.mark.parametrize("case", ["closed_loop", "impacting"])
+def test_lateral_panels_draw_the_wall_and_mark_the_impacts(request, case):
+    res = request.getfixturevalue(case)
+    fig = plot.figure_set(res)["lateral"]
     series, orbit = fig.axes
-    n_impacts = int(closed_loop.summary["n_impacts"])
+    n_impacts = int(res.summary["n_impacts"])
     assert f"impacts ({n_impacts})" in _legend_texts(series)
     assert "wall (clearance 10 cm)" in _legend_texts(series)
     circles = [p for p in orbit.patches if isinstance(p, Circle)]
@@ -123,9 +135,11 @@ def test_lateral_panels_draw_the_wall_and_mark_the_impacts(closed_loop):
     markers = next(line for line in orbit.get_lines() if line.get_label() == "impacts")
     assert len(markers.get_xdata()) == n_impacts
     radius = np.hypot(markers.get_xdata(), markers.get_ydata())
-    np.testing.assert_allclose(radius, 10.0, atol=0.05)  # impacts are on the wall
+    # impacts are on the wall (the marker position is interpolated between output samples)
+    np.testing.assert_allclose(radius, 10.0, atol=0.1)
     trace = orbit.get_lines()[0]
-    assert np.hypot(trace.get_xdata(), trace.get_ydata()).max() <= 10.0 + 1e-6
+    # inside the circle (the core keeps r - c below about 2e-8 m = 2e-6 cm in contact)
+    assert np.hypot(trace.get_xdata(), trace.get_ydata()).max() <= 10.0 + 1e-5
 
 
 def test_overview_has_six_panels(open_loop):
