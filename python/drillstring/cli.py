@@ -444,6 +444,8 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     print("open loop = Figs. 2-6 (V_c = K_m n ω_d), LQR = Figs. 7-11 (Eq. 21, Table 1 gains)\n")
     _print_comparison(cmp.table)
     _verdicts(cmp.table)
+    if args.out is None:
+        progress("no figures written: add --out DIR for both figure sets and the comparison")
     if args.out is not None:
         out = Path(args.out)
         for label, sub in zip(configs, ("open_loop", "closed_loop"), strict=True):
