@@ -162,3 +162,24 @@ def test_api_misuse_raises(base):
     bad["formation.k_c"] = [1e6, -2.0]
     with pytest.raises(ConfigError, match=r"formation\.k_c\[1\]"):
         core.simulate(bad)
+
+
+def test_decimated_series(base):
+    ov = {"params.omega_d": np.array([10.0, 11.6]), "params.k_c": np.array([2.5e7, -1.0])}
+    got = core.simulate_batch(
+        base, ov, threads=2, series={"signals": ["bit_speed", "x", "wob"], "every": 100}
+    )
+    dt = base["run.dt"]
+    t = got["series.t"]
+    np.testing.assert_allclose(t, np.arange(0.0, T_END + dt / 2, 100 * dt))
+    assert got["series.bit_speed"].shape == (2, t.size)
+    assert np.isnan(got["series.x"][1]).all()  # the invalid case did not run
+    single = core.simulate(dict(base, **{"params.omega_d": 10.0}))
+    idx = np.arange(0, single["t"].size, 100)
+    np.testing.assert_array_equal(got["series.bit_speed"][0], single["signals"]["bit_speed"][idx])
+    np.testing.assert_array_equal(got["series.x"][0], single["states"][idx, 9])
+    np.testing.assert_array_equal(got["series.wob"][0], single["signals"]["wob"][idx])
+    with pytest.raises(ConfigError, match="unknown series signal"):
+        core.simulate_batch(base, ov, series={"signals": ["nope"]})
+    with pytest.raises(ConfigError, match="one time grid"):
+        core.simulate_batch(base, {"run.t_end": np.ones(2)}, series={"signals": ["wob"]})

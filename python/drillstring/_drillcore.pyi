@@ -59,6 +59,7 @@ def simulate_batch(
     overrides: dict[str, npt.ArrayLike],
     threads: int = 0,
     formation: list[dict[str, float]] | dict[str, npt.ArrayLike] | None = None,
+    series: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Run many summary-only cases in parallel (rayon, GIL released).
 
@@ -96,6 +97,14 @@ def simulate_batch(
 
         The number of cases is the common length of the override arrays and of the first axis
         of a 2-D formation; with neither, one case (the base).
+    series : dict, optional
+        Decimated time series to keep: ``{"signals": [names], "every": k}`` (``every`` an
+        int >= 1, default 1) keeps the named signals at every k-th sample of the ``run.dt``
+        output grid (the same samples the summary uses; equal to ``simulate(...)`` outputs at
+        those times). Names: ``"bit_speed", "table_speed", "wob", "top_torque", "lateral_r",
+        "x"`` (axial bit displacement), ``"contact_mode"`` (as float). Needs a single time grid:
+        ``run.t_end`` and ``run.dt`` must not be overridden. Memory: n_cases x n_points floats
+        per signal.
 
     Returns
     -------
@@ -117,7 +126,10 @@ def simulate_batch(
           ``"step_size_too_small"``, ``"too_many_steps"``, ``"event_accumulation"``,
           ``"non_finite"``, ``"invalid_input"`` or ``"panic"``;
         * ``failure_t`` (float64): failure time, NaN when ok or not an integration failure;
-        * ``failure_message`` (list[str]): ``""`` when ok.
+        * ``failure_message`` (list[str]): ``""`` when ok;
+        * with ``series``: ``"series.t"`` float64 ``(n_points,)`` (the base grid, every k-th
+          time) and ``"series.<name>"`` float64 ``(n_cases, n_points)``, NaN after the last
+          sample a case reached (and for cases that did not run).
 
         A case with an invalid configuration (e.g. ``params.k_c`` <= 0, a bad layer) did not
         run: its float metrics are NaN, its counters 0. A case whose integration failed has the

@@ -3,8 +3,9 @@
 //! first, then the cases are built and run on the worker threads.
 //! The API is documented in `python/drillstring/_drillcore.pyi`.
 
-use drillcore::batch::{run_batch_with, Case, CaseFailure, CaseResult};
+use drillcore::batch::{run_batch_series, Case, CaseFailure, CaseResult, SeriesSpec, Signal};
 use drillcore::model::formation::LAYER_FIELDS;
+use drillcore::model::simulate::output_times;
 use drillcore::model::{Controller, ModelError, ModelOptions, Params, WallModel};
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -359,13 +360,14 @@ fn read_formation(arg: &Bound<'_, PyAny>) -> PyResult<(Formations, Option<usize>
 /// Returns columnar arrays (see `_drillcore.pyi`). Per-case configuration errors and
 /// integration failures are data (`ok`, `failure_*`), not exceptions.
 #[pyfunction]
-#[pyo3(signature = (base, overrides, threads = 0, formation = None))]
+#[pyo3(signature = (base, overrides, threads = 0, formation = None, series = None))]
 pub fn simulate_batch<'py>(
     py: Python<'py>,
     base: &Bound<'py, PyDict>,
     overrides: &Bound<'py, PyDict>,
     threads: usize,
     formation: Option<&Bound<'py, PyAny>>,
+    series: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (p0, o0) = core_config(base)?;
     let base_template = formation_template(base)?;
@@ -429,6 +431,10 @@ pub fn simulate_batch<'py>(
         }
     };
     let n = n_cases.map_or(1, |(n, _)| n);
+    let spec = match series {
+        Some(d) => Some(read_series(d, &targets)?),
+        None => None,
+    };
 
     let build = |i: usize| {
         let (mut p, mut o) = (p0, o0);
@@ -446,9 +452,103 @@ pub fn simulate_batch<'py>(
         })
     };
     let results = py
-        .detach(|| run_batch_with(n, threads, build))
+        .detach(|| run_batch_series(n, threads, spec.as_ref(), build))
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-    columns(py, &results)
+    let out = columns(py, &results)?;
+    if let Some(spec) = &spec {
+        let t: Vec<f64> = output_times(o0.t_end, o0.output_dt)
+            .into_iter()
+            .step_by(spec.every)
+            .collect();
+        let m = t.len();
+        out.set_item("series.t", PyArray1::from_vec(py, t))?;
+        for (k, sig) in spec.signals.iter().enumerate() {
+            let mut flat = vec![f64::NAN; n * m];
+            for (row, r) in flat.chunks_mut(m.max(1)).zip(&results) {
+                if let Some(v) = r.series.get(k) {
+                    row[..v.len().min(m)].copy_from_slice(&v[..v.len().min(m)]);
+                }
+            }
+            let arr = PyArray1::from_vec(py, flat).reshape([n, m])?;
+            out.set_item(format!("series.{}", sig.name()), arr)?;
+        }
+    }
+    Ok(out)
+}
+
+/// Reads the `series` argument: `{"signals": [names], "every": k}`.
+fn read_series(d: &Bound<'_, PyDict>, targets: &[Target]) -> PyResult<SeriesSpec> {
+    let py = d.py();
+    let allowed = Signal::ALL.map(Signal::name).join(", ");
+    for key in d.keys() {
+        let key: String = key.extract()?;
+        if key != "signals" && key != "every" {
+            return Err(config_error(
+                py,
+                "ConfigError",
+                format!("unknown series key {key:?}; allowed: signals, every"),
+                &format!("series.{key}"),
+                None,
+                "signals, every",
+            ));
+        }
+    }
+    let every = match d.get_item("every")? {
+        None => 1,
+        Some(v) => match v.extract::<usize>() {
+            Ok(k) if k >= 1 => k,
+            _ => {
+                return Err(config_error(
+                    py,
+                    "ConfigError",
+                    format!("series.every = {v} must be an integer >= 1"),
+                    "series.every",
+                    None,
+                    "integer >= 1",
+                ))
+            }
+        },
+    };
+    let names: Vec<String> = match d.get_item("signals")? {
+        None => Vec::new(),
+        Some(v) => v.extract().map_err(|_| {
+            config_error(
+                py,
+                "ConfigTypeError",
+                "series.signals must be a list of signal names".into(),
+                "series.signals",
+                None,
+                &allowed,
+            )
+        })?,
+    };
+    let mut signals = Vec::with_capacity(names.len());
+    for name in names {
+        signals.push(Signal::from_name(&name).ok_or_else(|| {
+            config_error(
+                py,
+                "ConfigError",
+                format!("unknown series signal {name:?}; allowed: {allowed}"),
+                "series.signals",
+                None,
+                &allowed,
+            )
+        })?);
+    }
+    if targets
+        .iter()
+        .any(|t| matches!(t, Target::TEnd | Target::Dt))
+    {
+        return Err(config_error(
+            py,
+            "ConfigError",
+            "series needs one time grid: run.t_end and run.dt cannot be overridden per case".into(),
+            "series",
+            None,
+            "no run.t_end / run.dt overrides",
+        ));
+    }
+    Ok(SeriesSpec { every, signals })
 }
 
 /// A named per-case metric.

@@ -9,6 +9,8 @@
 //!   its [`CaseResult::failure`] and does not affect the others.
 //! * Results are in input order and each case is computed sequentially on one thread, so they
 //!   are bitwise identical whatever the number of threads.
+//! * Optionally ([`run_batch_series`]) a decimated series of selected signals is kept per case
+//!   (every k-th summary sample), memory O(signals × samples / k) per case.
 //! * A local [`rayon::ThreadPool`] is built per call with the requested number of threads
 //!   (`0`: rayon's default, the available parallelism or `RAYON_NUM_THREADS`), so a batch
 //!   never competes with the global pool of the embedding program.
@@ -18,7 +20,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use rayon::prelude::*;
 use thiserror::Error;
 
-use crate::model::{simulate_summary, Formation, ModelError, ModelOptions, Params, RunSummary};
+use crate::model::simulate::{simulate_summary_with, Sample};
+use crate::model::{Formation, ModelError, ModelOptions, Params, RunSummary};
 
 /// One case of a batch.
 #[derive(Clone, Debug, PartialEq)]
@@ -80,6 +83,81 @@ pub struct CaseResult {
     pub run: RunSummary,
     /// `None` when the case reached `t_end`.
     pub failure: Option<CaseFailure>,
+    /// The decimated series, one vector per [`SeriesSpec::signals`] entry (empty without a
+    /// series request), up to the last sample reached.
+    pub series: Vec<Vec<f64>>,
+}
+
+/// A signal a batch can record as a decimated series.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Signal {
+    /// Bit speed φ̇, rad/s.
+    BitSpeed,
+    /// Rotary table speed φ̇_rt, rad/s.
+    TableSpeed,
+    /// WOB, N.
+    Wob,
+    /// Top torque k_T (φ_rt − φ), N m.
+    TopTorque,
+    /// Lateral displacement r, m.
+    LateralR,
+    /// Axial bit displacement x, m.
+    Axial,
+    /// Contact-mode code (0 free, 1 rolling, 2 sliding, 3 compliant).
+    ContactMode,
+}
+
+impl Signal {
+    /// Every signal.
+    pub const ALL: [Signal; 7] = [
+        Signal::BitSpeed,
+        Signal::TableSpeed,
+        Signal::Wob,
+        Signal::TopTorque,
+        Signal::LateralR,
+        Signal::Axial,
+        Signal::ContactMode,
+    ];
+
+    /// The name used by the bindings (as in `Signals`; `x` as in `PUBLIC_NAMES`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Signal::BitSpeed => "bit_speed",
+            Signal::TableSpeed => "table_speed",
+            Signal::Wob => "wob",
+            Signal::TopTorque => "top_torque",
+            Signal::LateralR => "lateral_r",
+            Signal::Axial => "x",
+            Signal::ContactMode => "contact_mode",
+        }
+    }
+
+    /// The signal of a name, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    fn of(self, s: &Sample) -> f64 {
+        match self {
+            Signal::BitSpeed => s.bit_speed,
+            Signal::TableSpeed => s.table_speed,
+            Signal::Wob => s.wob,
+            Signal::TopTorque => s.top_torque,
+            Signal::LateralR => s.lateral_r,
+            Signal::Axial => s.axial,
+            Signal::ContactMode => f64::from(s.contact_mode),
+        }
+    }
+}
+
+/// Which decimated series to keep: `signals` at every `every`-th summary sample (indices 0,
+/// every, 2 every, … of the `output_dt` grid).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeriesSpec {
+    /// Decimation (≥ 1; 0 is taken as 1).
+    pub every: usize,
+    /// Signals to keep.
+    pub signals: Vec<Signal>,
 }
 
 impl CaseResult {
@@ -104,34 +182,47 @@ pub enum BatchError {
 
 /// Runs one case (summary only), turning every failure into data.
 pub fn run_case(case: &Case) -> CaseResult {
-    run_built(|| Ok(case.clone()))
+    run_built(|| Ok(case.clone()), None)
 }
 
-fn run_built(build: impl FnOnce() -> Result<Case, ModelError>) -> CaseResult {
+fn run_built(
+    build: impl FnOnce() -> Result<Case, ModelError>,
+    series: Option<&SeriesSpec>,
+) -> CaseResult {
+    let mut kept: Vec<Vec<f64>> =
+        series.map_or_else(Vec::new, |s| vec![Vec::new(); s.signals.len()]);
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         let case = build()?;
-        simulate_summary(&case.params, &case.options, &case.formation)
+        let mut keep = |i: usize, x: &Sample| {
+            if let Some(spec) = series {
+                if i % spec.every.max(1) == 0 {
+                    for (v, sig) in kept.iter_mut().zip(&spec.signals) {
+                        v.push(sig.of(x));
+                    }
+                }
+            }
+        };
+        simulate_summary_with(&case.params, &case.options, &case.formation, &mut keep)
     }));
-    match outcome {
+    let (run, failure) = match outcome {
         Ok(Ok(run)) => {
             let failure = run.failure.clone().map(CaseFailure::Model);
-            CaseResult { run, failure }
+            (run, failure)
         }
-        Ok(Err(e)) => CaseResult {
-            run: RunSummary::default(),
-            failure: Some(CaseFailure::Model(e)),
-        },
+        Ok(Err(e)) => (RunSummary::default(), Some(CaseFailure::Model(e))),
         Err(payload) => {
             let message = payload
                 .downcast_ref::<&str>()
                 .map(|s| s.to_string())
                 .or_else(|| payload.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown panic".into());
-            CaseResult {
-                run: RunSummary::default(),
-                failure: Some(CaseFailure::Panic(message)),
-            }
+            (RunSummary::default(), Some(CaseFailure::Panic(message)))
         }
+    };
+    CaseResult {
+        run,
+        failure,
+        series: kept,
     }
 }
 
@@ -147,6 +238,20 @@ pub fn run_batch_with<F>(n: usize, threads: usize, case: F) -> Result<Vec<CaseRe
 where
     F: Fn(usize) -> Result<Case, ModelError> + Sync,
 {
+    run_batch_series(n, threads, None, case)
+}
+
+/// [`run_batch_with`] that also keeps the decimated series of `series` (if given) in
+/// [`CaseResult::series`].
+pub fn run_batch_series<F>(
+    n: usize,
+    threads: usize,
+    series: Option<&SeriesSpec>,
+    case: F,
+) -> Result<Vec<CaseResult>, BatchError>
+where
+    F: Fn(usize) -> Result<Case, ModelError> + Sync,
+{
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -158,7 +263,7 @@ where
         (0..n)
             .into_par_iter()
             .with_min_len(1)
-            .map(|i| run_built(|| case(i)))
+            .map(|i| run_built(|| case(i), series))
             .collect()
     }))
 }

@@ -125,3 +125,28 @@ fn a_builder_error_or_panic_is_a_failure_of_that_case_only() {
         Some(CaseFailure::Panic("deliberate".into()))
     );
 }
+
+#[test]
+fn decimated_series_are_the_full_run_samples() {
+    use drillcore::batch::{run_batch_series, SeriesSpec, Signal};
+    let cases = cases();
+    let spec = SeriesSpec {
+        every: 10,
+        signals: vec![Signal::BitSpeed, Signal::Wob, Signal::Axial],
+    };
+    let got = run_batch_series(cases.len(), 2, Some(&spec), |i| Ok(cases[i].clone())).unwrap();
+    let plain = run_batch(&cases, 1).unwrap();
+    for (case, (r, q)) in cases.iter().zip(got.iter().zip(&plain)).take(4) {
+        // The series does not change the summary.
+        assert_eq!(r.run, q.run);
+        let sim = simulate(&case.params, &case.options).unwrap();
+        let every: Vec<usize> = (0..sim.t.len()).step_by(10).collect();
+        assert_eq!(r.series.len(), 3);
+        assert_eq!(r.series[0].len(), every.len());
+        for (k, &i) in every.iter().enumerate() {
+            assert_eq!(r.series[0][k], sim.signals.bit_speed[i]);
+            assert_eq!(r.series[1][k], sim.signals.wob[i]);
+            assert_eq!(r.series[2][k], sim.states[i][9]);
+        }
+    }
+}

@@ -675,12 +675,27 @@ pub fn simulate_summary(
     opts: &ModelOptions,
     formation: &Formation,
 ) -> Result<RunSummary, ModelError> {
+    simulate_summary_with(params, opts, formation, &mut |_, _| {})
+}
+
+/// [`simulate_summary`] that also hands every summary sample, with its index on the output
+/// grid, to `on_sample` (e.g. to keep a decimated series of a few signals).
+pub fn simulate_summary_with(
+    params: &Params,
+    opts: &ModelOptions,
+    formation: &Formation,
+    on_sample: &mut dyn FnMut(usize, &Sample),
+) -> Result<RunSummary, ModelError> {
     let mut sys = Drillstring::with_formation(params, opts, formation)?;
     sys.keep_log = false;
     let times = output_times(opts.t_end, opts.output_dt);
     let mut acc = SummaryAccumulator::new(times.len(), params.omega_d);
+    let mut index = 0;
     let result = run(&mut sys, &times, &mut |s: &Drillstring, t, y| {
-        acc.push(&sample(s, t, y));
+        let x = sample(s, t, y);
+        acc.push(&x);
+        on_sample(index, &x);
+        index += 1;
     });
     let mut out = RunSummary {
         f_bar: sys.model.f_bar,
@@ -725,6 +740,8 @@ pub struct Sample {
     pub top_torque: f64,
     /// Lateral displacement r, m.
     pub lateral_r: f64,
+    /// Axial bit displacement x, m.
+    pub axial: f64,
     /// Contact-mode code.
     pub contact_mode: u8,
 }
@@ -757,6 +774,7 @@ fn sample(s: &Drillstring, t: f64, y: &State) -> Sample {
         table_speed: y[idx::PHI_RT_DOT],
         top_torque: m.derived.k_t * (y[idx::PHI_RT] - y[idx::PHI]),
         lateral_r: y[idx::X].hypot(y[idx::Y]),
+        axial: y[idx::AX],
         contact_mode: s.mode(y).code(),
     }
 }
@@ -799,6 +817,7 @@ pub(crate) fn record_with(
         table_speed: y[idx::PHI_RT_DOT],
         top_torque,
         lateral_r: pubs[0],
+        axial: y[idx::AX],
         contact_mode: mode,
     }
 }
@@ -816,6 +835,7 @@ pub fn summarise(model: &Model, sim: &Simulation) -> Summary {
             table_speed: g.table_speed[i],
             top_torque: g.top_torque[i],
             lateral_r: g.lateral_r[i],
+            axial: sim.states[i][9],
             contact_mode: g.contact_mode[i],
         });
     }
