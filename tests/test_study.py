@@ -302,6 +302,16 @@ def test_another_study_in_the_directory_is_refused(tmp_path):
         run_study(formation_study(n_cases=4, chunk_size=4, seed=99), tmp_path, progress=False)
 
 
+def test_a_specification_the_engine_rejects_fails_before_any_chunk(tmp_path):
+    # wall.k_w is a compliant-wall setting; the base uses the impact wall.
+    bad = Study(base=short(), n_cases=4, seed=0, distributions={"wall.k_w": Uniform(1e7, 1e8)})
+    with pytest.raises(ConfigError, match="wall.k_w"):
+        run_study(bad, tmp_path, progress=False)
+    assert not list(tmp_path.glob("chunk-*"))
+    good = formation_study(n_cases=4, chunk_size=4)  # the directory is free to reuse
+    assert run_study(good, tmp_path, progress=False).computed == [0]
+
+
 def test_failing_cases_are_recorded_and_do_not_affect_the_others(tmp_path):
     # k_c = 1e30 N/m: the step size underflows; k_c = -1: rejected by the core's validation.
     study = Study(

@@ -575,11 +575,14 @@ def _write_atomic(table: pa.Table, path: Path) -> None:
 
 
 def _prepare(study: Study, out_dir: Path) -> str:
-    """Create or check ``out_dir``; returns the fingerprint."""
+    """Create or check ``out_dir``; returns the fingerprint. A directory with another study's
+    specification but no chunk yet (e.g. the first chunk failed on a bad specification) is
+    taken over."""
     fingerprint = study.fingerprint()
     out_dir.mkdir(parents=True, exist_ok=True)
     spec_path = out_dir / _SPEC_FILE
-    if spec_path.exists():
+    has_chunks = any(out_dir.glob(_CHUNK_GLOB))
+    if spec_path.exists() and has_chunks:
         try:
             existing = Study.from_dict(tomllib.loads(spec_path.read_text(encoding="utf-8")))
         except (ConfigError, tomllib.TOMLDecodeError) as exc:
@@ -593,7 +596,7 @@ def _prepare(study: Study, out_dir: Path) -> str:
         tmp = spec_path.with_name(f".{_SPEC_FILE}.{os.getpid()}.tmp")
         tmp.write_text(study.dumps(), encoding="utf-8")
         os.replace(tmp, spec_path)
-    for stale in out_dir.glob(".chunk-*.tmp"):  # left by a crash during a write
+    for stale in out_dir.glob(".*.tmp"):  # left by a crash during a write
         stale.unlink(missing_ok=True)
     return fingerprint
 
