@@ -221,7 +221,9 @@ def test_resume_after_interruption_skips_completed_chunks(tmp_path):
     assert not chunk_path(tmp_path, 1).exists()
     with pytest.raises(StudyError, match="3 of 4 chunks missing"):
         load_study(tmp_path)
-    assert list(load_study(tmp_path, allow_partial=True)["case"]) == list(range(10))
+    partial = load_study(tmp_path, allow_partial=True, columns=["params.k_c", "ok"])
+    assert list(partial["case"]) == list(range(10))
+    assert list(partial.columns) == ["case", "point", "replicate", "params.k_c", "ok"]
     mtime = chunk_path(tmp_path, 0).stat().st_mtime_ns
     report = run_study(study, tmp_path, progress=False)
     assert report.skipped == [0] and report.computed == [1, 2, 3]

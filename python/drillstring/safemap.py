@@ -71,6 +71,16 @@ INDICATORS = {
     "bit_bounce": "bit bounce",
     "wall_impact": "wall impacts",
 }
+#: The study columns a map needs.
+_MAP_COLUMNS = (
+    "params.omega_d",
+    "params.f_0",
+    "ok",
+    "stick_fraction",
+    "min_bit_speed",
+    "n_lift_offs",
+    "n_impacts",
+)
 _TITLES = {"open_loop": "open loop", "lqr": "closed loop (LQR, Table 1 gains)"}
 
 
@@ -234,7 +244,7 @@ def load_map(out_dir: str | Path, controllers: Sequence[str] | None = None) -> p
         controllers = [k for k in CONTROLLER_KINDS if (out_dir / k / "study.toml").exists()]
     frames = []
     for kind in controllers:
-        probs = map_probabilities(load_study(out_dir / kind))
+        probs = map_probabilities(load_study(out_dir / kind, columns=_MAP_COLUMNS))
         probs.insert(0, "controller", kind)
         frames.append(probs)
     return pd.concat(frames, ignore_index=True)

@@ -752,14 +752,21 @@ def _execute(
 # --- loading --------------------------------------------------------------------------------
 
 
-def load_study(out_dir: str | Path, *, allow_partial: bool = False) -> pd.DataFrame:
+def load_study(
+    out_dir: str | Path,
+    *,
+    columns: Sequence[str] | None = None,
+    allow_partial: bool = False,
+) -> pd.DataFrame:
     """The results of the study in ``out_dir`` as one DataFrame, one row per case, sorted by
     ``case`` (see the module docstring for the columns). Count columns are nullable integers
     and ``stiff`` a nullable boolean (missing where the case did not run or did not finish);
     ``case``, ``point``, ``replicate`` are int64 and ``ok`` bool.
 
-    Raises :class:`StudyError` if a chunk is missing or invalid (unless ``allow_partial``:
-    then the complete chunks only) or if a case appears more than once.
+    ``columns`` selects columns (``case``, ``point``, ``replicate`` are always included), so
+    that a large study can be read a few columns at a time. Raises :class:`StudyError` if a
+    chunk is missing or invalid (unless ``allow_partial``: then the complete chunks only) or if
+    a case appears more than once.
     """
     out_dir = Path(out_dir)
     spec_path = out_dir / _SPEC_FILE
@@ -774,6 +781,8 @@ def load_study(out_dir: str | Path, *, allow_partial: bool = False) -> pd.DataFr
         if table is None:
             missing.append(chunk)
         else:
+            if columns is not None:
+                table = table.select([*_INDEX, *(c for c in columns if c not in _INDEX)])
             tables.append(table)
     if missing and not allow_partial:
         raise StudyError(
@@ -786,7 +795,8 @@ def load_study(out_dir: str | Path, *, allow_partial: bool = False) -> pd.DataFr
     df = table.to_pandas(types_mapper=_nullable)
     for name in _INDEX:
         df[name] = df[name].astype(np.int64)
-    df["ok"] = df["ok"].astype(bool)
+    if "ok" in df:
+        df["ok"] = df["ok"].astype(bool)
     if df["case"].duplicated().any():
         raise StudyError(f"{out_dir}: duplicated cases")
     return df.sort_values("case", ignore_index=True)
