@@ -34,6 +34,7 @@ from drillstring.study import (
     Study,
     StudyError,
     chunk_path,
+    load_series,
     load_study,
     load_study_spec,
     run_study,
@@ -380,3 +381,30 @@ def test_a_study_without_random_inputs_runs_every_case(tmp_path):
     run_study(study, tmp_path, progress=False)
     df = load_study(tmp_path)
     assert len(df) == 3 and df["ok"].all() and df["peak_bit_speed"].nunique() == 1
+
+
+def test_decimated_series_are_kept_per_case(tmp_path):
+    study = dataclasses.replace(
+        formation_study(n_cases=6, chunk_size=4),
+        series={"signals": ["bit_speed", "wob"], "every": 10},
+    )
+    run_study(study, tmp_path, progress=False)
+    t, bit = load_series(tmp_path, "bit_speed")
+    _, wob = load_series(tmp_path, "wob")
+    assert bit.shape == wob.shape == (6, t.size) and t.size == 51
+    df = load_study(tmp_path)
+    assert not [c for c in df.columns if c.startswith("series.")]
+    core = study.base.to_core_dict()
+    for key in study.distributions:
+        core[key] = float(df.loc[4, key])
+    raw = _drillcore.simulate(core)
+    np.testing.assert_array_equal(t, raw["t"][::10])
+    np.testing.assert_array_equal(bit[4], raw["signals"]["bit_speed"][::10])
+    np.testing.assert_array_equal(wob[4], raw["signals"]["wob"][::10])
+    assert run_study(study, tmp_path, progress=False).skipped == [0, 1]
+    with pytest.raises(StudyError, match="no series 'x'"):
+        load_series(tmp_path, "x")
+    with pytest.raises(ConfigError, match="series.signals"):
+        dataclasses.replace(study, series={"signals": ["speed"]})
+    with pytest.raises(ConfigError, match="run.t_end varies"):
+        dataclasses.replace(study, distributions={"run.t_end": Uniform(low=4.0, high=5.0)})

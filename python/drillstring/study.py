@@ -38,10 +38,13 @@ Columns (one row per case)
     ``invalid_config`` case did not run (metrics NaN, counts null). The other cases are
     unaffected: each case is an independent run.
 
+    With ``series``, the chunk files also hold the decimated time series as fixed-size list
+    columns ``series.<signal>`` (read them with :func:`load_series`).
+
 Engine
     Each chunk is one ``_drillcore.simulate_batch`` call (Rust, rayon threads, GIL released;
-    ``python/drillstring/_drillcore.pyi``), which returns summary columns only -- no time series
-    are kept, so memory is bounded by the chunk size whatever the number of cases.
+    ``python/drillstring/_drillcore.pyi``), which returns summary columns (and the decimated
+    series asked for) only, so memory is bounded by the chunk size whatever the number of cases.
 """
 
 from __future__ import annotations
@@ -80,6 +83,8 @@ __all__ = [
     "add_run_arguments",
     "add_study_arguments",
     "dask_client",
+    "SERIES_SIGNALS",
+    "load_series",
     "load_study",
     "load_study_spec",
     "run_chunk",
@@ -107,6 +112,18 @@ SUMMARY_METRICS = FLOAT_METRICS + COUNT_METRICS
 _FLOAT_EXTRAS = ("f_bar", "t_reached")
 _COUNT_EXTRAS = ("n_touch_downs", "n_contact_mode_changes", "final_layer")
 _SOLVER_COUNTS = ("n_rhs", "n_accepted", "n_rejected", "n_events", "frictionless_fallbacks")
+
+#: Signals that can be kept as decimated time series (``_drillcore.simulate_batch``).
+SERIES_SIGNALS = (
+    "bit_speed",
+    "table_speed",
+    "wob",
+    "top_torque",
+    "lateral_r",
+    "x",
+    "contact_mode",
+)
+_SERIES_T_KEY = b"drillstring.series_t"
 
 _SPEC_FILE = "study.toml"
 _CHUNK_GLOB = "chunk-*.parquet"
@@ -152,6 +169,11 @@ class Study:
         A random layered formation (the core's ``formation.*`` sequences per case).
     sweep : mapping of str to sequence of float
         Deterministic axes; the points are their Cartesian product, first key slowest.
+    series : mapping or None
+        Decimated time series to keep per case, ``{"signals": [names], "every": k}``: the
+        named signals (:data:`SERIES_SIGNALS`) at every k-th sample of the ``run.dt`` grid,
+        stored in the chunk files and read with :func:`load_series`. Needs one time grid:
+        ``run.t_end`` and ``run.dt`` must not vary.
     """
 
     base: Config
@@ -161,6 +183,7 @@ class Study:
     distributions: Mapping[str, Distribution] = field(default_factory=dict)
     layers: RandomLayers | None = None
     sweep: Mapping[str, Sequence[float]] = field(default_factory=dict)
+    series: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.base, Config):
@@ -215,6 +238,8 @@ class Study:
                     )
         object.__setattr__(self, "distributions", dists)
         object.__setattr__(self, "sweep", sweep)
+        if self.series is not None:
+            object.__setattr__(self, "series", _check_series(self.series, (*dists, *sweep)))
         if self.n_cases % self.n_points:
             raise ConfigError(
                 f"study.n_cases = {self.n_cases} is not a multiple of the {self.n_points} sweep"
@@ -294,6 +319,8 @@ class Study:
             out["layers"] = self.layers.to_dict()
         if self.sweep:
             out["sweep"] = {k: list(v) for k, v in self.sweep.items()}
+        if self.series is not None:
+            out["series"] = {"signals": list(self.series["signals"]), "every": self.series["every"]}
         return out
 
     def fingerprint(self) -> str:
@@ -306,7 +333,7 @@ class Study:
     def from_dict(cls, data: Mapping[str, Any], root: Path | None = None) -> Study:
         """Build from the TOML layout (see ``docs/studies.md``). ``root`` resolves a relative
         ``base.file``."""
-        _reject(data, ("study", "base", "distributions", "layers", "sweep"), "")
+        _reject(data, ("study", "base", "distributions", "layers", "sweep", "series"), "")
         head = data.get("study", {})
         _reject(head, ("n_cases", "cases_per_point", "seed", "chunk_size"), "study")
         sweep = dict(data.get("sweep", {}))
@@ -332,6 +359,7 @@ class Study:
             chunk_size=head.get("chunk_size", 1000),
             distributions=dict(data.get("distributions", {})),
             layers=None if layers is None else RandomLayers.from_dict(layers),
+            series=data.get("series"),
             sweep=sweep,
         )
 
@@ -417,6 +445,33 @@ def _reject(table: object, allowed: Sequence[str], where: str) -> None:
             )
 
 
+def _check_series(table: object, varied: Sequence[str]) -> dict[str, Any]:
+    _reject(table, ("signals", "every"), "series")
+    assert isinstance(table, Mapping)
+    signals = table.get("signals")
+    if (
+        isinstance(signals, (str, bytes))
+        or not isinstance(signals, Sequence)
+        or not signals
+        or any(s not in SERIES_SIGNALS for s in signals)
+        or len(set(signals)) != len(signals)
+    ):
+        raise ConfigError(
+            f"series.signals = {signals!r} must be a non-empty list of distinct names among"
+            f" {SERIES_SIGNALS}",
+            field="series.signals",
+            value=signals,
+            allowed=f"names among {SERIES_SIGNALS}",
+        )
+    every = _int("series.every", table.get("every", 1), 1)
+    for key in ("run.t_end", "run.dt"):
+        if key in varied:
+            raise ConfigError(
+                f"series need one time grid, but {key} varies from case to case", field=key
+            )
+    return {"signals": tuple(signals), "every": every}
+
+
 # --- the engine -----------------------------------------------------------------------------
 
 
@@ -425,12 +480,17 @@ def _run_engine(
     overrides: Mapping[str, np.ndarray],
     formation: Mapping[str, np.ndarray] | None,
     threads: int,
+    series: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """One batch call: ``_drillcore.simulate_batch`` (rayon, GIL released; see
     ``_drillcore.pyi``)."""
     from . import _drillcore
 
-    return _drillcore.simulate_batch(dict(base), dict(overrides), threads, formation=formation)
+    extra = {} if series is None else {"series": {"signals": list(series["signals"]),
+                                                   "every": series["every"]}}  # fmt: skip
+    return _drillcore.simulate_batch(
+        dict(base), dict(overrides), threads, formation=formation, **extra
+    )
 
 
 def _engine_overrides(study: Study, inputs: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -470,6 +530,7 @@ def run_chunk(spec: Mapping[str, Any], chunk: int, threads: int = 0) -> pa.Table
         _engine_overrides(study, inputs),
         _engine_formation(study, inputs),
         threads,
+        study.series,
     )
     return _to_table(study, inputs, outputs)
 
@@ -497,8 +558,15 @@ def _to_table(
     arrays["failure_t"] = pa.array(np.asarray(outputs["failure_t"], dtype=float))
     message = [m or None for m in outputs["failure_message"]]
     arrays["failure_message"] = pa.array(message, type=pa.string())
-    table = pa.table(arrays)
-    return table.replace_schema_metadata({_META_KEY: study.fingerprint().encode()})
+    meta = {_META_KEY: study.fingerprint().encode()}
+    if study.series is not None:
+        t = np.asarray(outputs["series.t"], dtype=float)
+        meta[_SERIES_T_KEY] = json.dumps(t.tolist()).encode()
+        for name in study.series["signals"]:
+            values = np.ascontiguousarray(outputs[f"series.{name}"], dtype=float)
+            flat = pa.array(values.reshape(-1), type=pa.float64())
+            arrays[f"series.{name}"] = pa.FixedSizeListArray.from_arrays(flat, t.size)
+    return pa.table(arrays).replace_schema_metadata(meta)
 
 
 _INDEX = ("case", "point", "replicate")
@@ -764,15 +832,13 @@ def load_study(
     ``case``, ``point``, ``replicate`` are int64 and ``ok`` bool.
 
     ``columns`` selects columns (``case``, ``point``, ``replicate`` are always included), so
-    that a large study can be read a few columns at a time. Raises :class:`StudyError` if a
+    that a large study can be read a few columns at a time; by default all but the time series
+    (:func:`load_series`). Raises :class:`StudyError` if a
     chunk is missing or invalid (unless ``allow_partial``: then the complete chunks only) or if
     a case appears more than once.
     """
     out_dir = Path(out_dir)
-    spec_path = out_dir / _SPEC_FILE
-    if not spec_path.exists():
-        raise StudyError(f"{out_dir} holds no study ({_SPEC_FILE} is missing)")
-    study = Study.from_dict(tomllib.loads(spec_path.read_text(encoding="utf-8")))
+    study = _saved_study(out_dir)
     fingerprint = study.fingerprint()
     tables, missing = [], []
     for chunk in range(study.n_chunks):
@@ -781,9 +847,11 @@ def load_study(
         if table is None:
             missing.append(chunk)
         else:
-            if columns is not None:
-                table = table.select([*_INDEX, *(c for c in columns if c not in _INDEX)])
-            tables.append(table)
+            if columns is None:  # the scalar columns; time series through load_series
+                names = [c for c in table.column_names if not c.startswith("series.")]
+            else:
+                names = [*_INDEX, *(c for c in columns if c not in _INDEX)]
+            tables.append(table.select(names))
     if missing and not allow_partial:
         raise StudyError(
             f"{out_dir}: {len(missing)} of {study.n_chunks} chunks missing or invalid (first"
@@ -800,6 +868,36 @@ def load_study(
     if df["case"].duplicated().any():
         raise StudyError(f"{out_dir}: duplicated cases")
     return df.sort_values("case", ignore_index=True)
+
+
+def load_series(out_dir: str | Path, signal: str) -> tuple[np.ndarray, np.ndarray]:
+    """The decimated time series ``signal`` of every case of a study run with ``series``:
+    ``(t, values)`` with ``t`` of shape ``(n_points,)`` (s) and ``values`` of shape
+    ``(n_cases, n_points)`` in case order (NaN after the last sample a case reached, and for
+    cases that did not run). Raises :class:`StudyError` if the study is incomplete or did not
+    keep ``signal``."""
+    out_dir = Path(out_dir)
+    study = _saved_study(out_dir)
+    if study.series is None or signal not in study.series["signals"]:
+        kept = () if study.series is None else study.series["signals"]
+        raise StudyError(f"{out_dir}: no series {signal!r} (kept: {', '.join(kept) or 'none'})")
+    fingerprint = study.fingerprint()
+    t, rows = None, []
+    for chunk in range(study.n_chunks):
+        table = _read_chunk(chunk_path(out_dir, chunk), study, chunk, fingerprint)
+        if table is None:
+            raise StudyError(f"{out_dir}: chunk {chunk} missing or invalid; rerun the study")
+        t = np.array(json.loads(table.schema.metadata[_SERIES_T_KEY]), dtype=float)
+        column = table.column(f"series.{signal}").combine_chunks()
+        rows.append(column.flatten().to_numpy().reshape(len(table), t.size))
+    return t, np.concatenate(rows)
+
+
+def _saved_study(out_dir: Path) -> Study:
+    spec_path = out_dir / _SPEC_FILE
+    if not spec_path.exists():
+        raise StudyError(f"{out_dir} holds no study ({_SPEC_FILE} is missing)")
+    return Study.from_dict(tomllib.loads(spec_path.read_text(encoding="utf-8")))
 
 
 def _nullable(arrow_type: pa.DataType) -> Any:
