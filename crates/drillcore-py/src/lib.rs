@@ -83,38 +83,39 @@ fn simulate<'py>(
         }
     }
     .map_err(|e| to_py_err(py, &e))?;
-    simulation_to_dict(py, &sim)
+    simulation_to_dict(py, sim)
 }
 
-fn simulation_to_dict<'py>(py: Python<'py>, sim: &Simulation) -> PyResult<Bound<'py, PyDict>> {
+/// Converts a finished run; the time series are moved into numpy arrays, not copied.
+fn simulation_to_dict(py: Python<'_>, mut sim: Simulation) -> PyResult<Bound<'_, PyDict>> {
     let out = PyDict::new(py);
-    out.set_item("t", PyArray1::from_slice(py, &sim.t))?;
-    let flat: Vec<f64> = sim.states.iter().flatten().copied().collect();
-    let states = PyArray1::from_vec(py, flat).reshape([sim.states.len(), 11])?;
-    out.set_item("states", states)?;
+    out.set_item("t", PyArray1::from_vec(py, std::mem::take(&mut sim.t)))?;
+    let n = sim.states.len();
+    let flat = std::mem::take(&mut sim.states).into_flattened();
+    out.set_item("states", PyArray1::from_vec(py, flat).reshape([n, 11])?)?;
     out.set_item("state_names", PyList::new(py, model::PUBLIC_NAMES)?)?;
 
-    let g = &sim.signals;
+    let g = std::mem::take(&mut sim.signals);
     let signals = PyDict::new(py);
     for (name, v) in [
-        ("wob", &g.wob),
-        ("tob", &g.tob),
-        ("top_torque", &g.top_torque),
-        ("v_c", &g.v_c),
-        ("current", &g.current),
-        ("bit_speed", &g.bit_speed),
-        ("table_speed", &g.table_speed),
-        ("lateral_r", &g.lateral_r),
-        ("wall_force", &g.wall_force),
+        ("wob", g.wob),
+        ("tob", g.tob),
+        ("top_torque", g.top_torque),
+        ("v_c", g.v_c),
+        ("current", g.current),
+        ("bit_speed", g.bit_speed),
+        ("table_speed", g.table_speed),
+        ("lateral_r", g.lateral_r),
+        ("wall_force", g.wall_force),
     ] {
-        signals.set_item(name, PyArray1::from_slice(py, v))?;
+        signals.set_item(name, PyArray1::from_vec(py, v))?;
     }
-    signals.set_item("contact_mode", PyArray1::from_slice(py, &g.contact_mode))?;
+    signals.set_item("contact_mode", PyArray1::from_vec(py, g.contact_mode))?;
     // Only the observer loop has an estimate; other runs keep equal-length signal columns.
     if !g.bit_speed_estimate.is_empty() {
         signals.set_item(
             "bit_speed_estimate",
-            PyArray1::from_slice(py, &g.bit_speed_estimate),
+            PyArray1::from_vec(py, g.bit_speed_estimate),
         )?;
     }
     out.set_item("signals", signals)?;

@@ -432,6 +432,7 @@ pub fn simulate_observed_formation(
     let n = times.len();
     sim.t.reserve(n);
     sim.states.reserve(n);
+    sim.signals.reserve(n);
     sim.signals.bit_speed_estimate.reserve(n);
     let omega_d = params.omega_d;
     let result = {

@@ -69,6 +69,31 @@ pub struct Rates {
     pub k: f64,
 }
 
+/// WOB F (Eq. 9) and TOB T (Eq. 11) at the internal state `y`, given `sin φ` (shared with the
+/// caller's `sin_cos` when n_b = 1). Zero off bottom or with `bit_contact` off.
+#[inline]
+pub fn bit_forces(model: &Model, y: &State, sin_phi: f64) -> (f64, f64) {
+    let p = &model.params;
+    if !model.options.bit_contact {
+        return (0.0, 0.0);
+    }
+    let s = if model.n_b_is_one {
+        p.s_0 * sin_phi
+    } else {
+        bit::surface(p, y[idx::PHI])
+    };
+    let f = bit::wob(p, y[idx::AX], s);
+    if f > 0.0 {
+        let speed = bit::speed_factor(p, y[idx::PHI_DOT]);
+        (
+            f,
+            f * (model.friction_lever * speed + model.derived.tob_cutting),
+        )
+    } else {
+        (0.0, 0.0)
+    }
+}
+
 /// The right-hand side of Eqs. 1–6 at time `t`, internal state `y`, motor voltage `v_c` and
 /// wall contact `wall`. Pure, allocation-free; transcendentals: sin/cos φ (sin(n_b φ) shared
 /// when n_b = 1), tanh φ̇ (only on bottom), and square roots.
@@ -89,25 +114,7 @@ pub fn accelerations(model: &Model, _t: f64, y: &State, v_c: f64, wall: WallCont
 
     let (sphi, cphi) = phi.sin_cos();
 
-    // Bit (Eqs. 9–11).
-    let (wob, tob) = if o.bit_contact {
-        let s = if model.n_b_is_one {
-            p.s_0 * sphi
-        } else {
-            bit::surface(p, phi)
-        };
-        let f = bit::wob(p, ax, s);
-        if f > 0.0 {
-            (
-                f,
-                f * (model.friction_lever * bit::speed_factor(p, phid) + d.tob_cutting),
-            )
-        } else {
-            (0.0, 0.0)
-        }
-    } else {
-        (0.0, 0.0)
-    };
+    let (wob, tob) = bit_forces(model, y, sphi);
     let k = d.bending_stiffness(wob, tob);
 
     // Known (non-constraint) generalised forces of Eqs. 1–3.

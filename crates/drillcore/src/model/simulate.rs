@@ -7,7 +7,7 @@ use crate::integrate::{self, Direction, Jump, Options, Stats, System};
 
 use super::bit;
 use super::formation::{Formation, Interface};
-use super::rhs::{accelerations, WallContact};
+use super::rhs::{accelerations, bit_forces, WallContact};
 use super::state::{idx, to_internal, to_public, State};
 use super::wall;
 use super::{Model, ModelError, ModelOptions, Params, WallModel};
@@ -524,6 +524,27 @@ pub struct Signals {
     pub bit_speed_estimate: Vec<f64>,
 }
 
+impl Signals {
+    /// Reserves room for `n` more samples in every recorded signal (not the observer
+    /// estimate, which only observer runs fill).
+    pub fn reserve(&mut self, n: usize) {
+        for v in [
+            &mut self.wob,
+            &mut self.tob,
+            &mut self.top_torque,
+            &mut self.v_c,
+            &mut self.current,
+            &mut self.bit_speed,
+            &mut self.table_speed,
+            &mut self.lateral_r,
+            &mut self.wall_force,
+        ] {
+            v.reserve(n);
+        }
+        self.contact_mode.reserve(n);
+    }
+}
+
 /// Run summary, computed from the output samples.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Summary {
@@ -627,6 +648,7 @@ pub fn simulate_formation(
     let n = times.len();
     sim.t.reserve(n);
     sim.states.reserve(n);
+    sim.signals.reserve(n);
     let mut acc = SummaryAccumulator::new(n, params.omega_d);
     let result = {
         let sim = &mut sim;
@@ -793,26 +815,37 @@ pub(crate) fn record_with(
     sim: &mut Simulation,
 ) -> Sample {
     let m = &s.model;
-    let f = accelerations(m, t, y, v_c, s.contact());
+    // In free flight the wall force is zero and only the bit forces are needed: skip the full
+    // right-hand side (the outputs dominate a run with a fine output grid).
+    let (wob, tob, f_r) = match s.contact() {
+        WallContact::Free => {
+            let (wob, tob) = bit_forces(m, y, y[idx::PHI].sin());
+            (wob, tob, 0.0)
+        }
+        contact => {
+            let f = accelerations(m, t, y, v_c, contact);
+            (f.wob, f.tob, f.f_r)
+        }
+    };
     let pubs = to_public(y);
     sim.t.push(t);
     sim.states.push(pubs);
     let top_torque = m.derived.k_t * (y[idx::PHI_RT] - y[idx::PHI]);
     let mode = s.mode(y).code();
     let g = &mut sim.signals;
-    g.wob.push(f.wob);
-    g.tob.push(f.tob);
+    g.wob.push(wob);
+    g.tob.push(tob);
     g.top_torque.push(top_torque);
     g.v_c.push(v_c);
     g.current.push(y[idx::CURRENT]);
     g.bit_speed.push(y[idx::PHI_DOT]);
     g.table_speed.push(y[idx::PHI_RT_DOT]);
     g.lateral_r.push(pubs[0]);
-    g.wall_force.push(f.f_r);
+    g.wall_force.push(f_r);
     g.contact_mode.push(mode);
     Sample {
         t,
-        wob: f.wob,
+        wob,
         bit_speed: y[idx::PHI_DOT],
         table_speed: y[idx::PHI_RT_DOT],
         top_torque,
