@@ -27,6 +27,9 @@ import statistics
 import sys
 import time
 
+# Everything timed here is single-threaded; idle BLAS worker threads (numpy/scipy's OpenBLAS)
+# spinning on a 2-core machine would only add noise. Set before numpy is imported.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "peers"))
 
 import numba_peer  # noqa: E402
