@@ -116,7 +116,9 @@ def test_gain_design_uses_eq21_sign_convention():
 )
 def test_scalar_lqr_closed_form(a, b, q, r):
     K, S, E = lqr([[a]], [[b]], [[q]], [[r]])
-    p_exact = r * (a + math.sqrt(a * a + b * b * q / r)) / (b * b)
+    # P = r (a + sqrt(a² + b² q / r)) / b², written without the cancellation of
+    # a + sqrt(a² + ...) for a < 0 (the same number, computed stably).
+    p_exact = q / (math.sqrt(a * a + b * b * q / r) - a)
     k_exact = b * p_exact / r
     assert S[0, 0] == pytest.approx(p_exact, rel=1e-8)
     assert K[0, 0] == pytest.approx(k_exact, rel=1e-8)

@@ -81,8 +81,7 @@ pub fn to_internal(s: &[f64; 11]) -> State {
 /// undefined and reported as 0; θ is `atan2(Y, X)` in (−π, π].
 pub fn to_public(y: &State) -> [f64; 11] {
     let (x, xd, yy, yd) = (y[idx::X], y[idx::X_DOT], y[idx::Y], y[idx::Y_DOT]);
-    // Lateral displacements are centimetres: no overflow, so a plain sqrt (not `hypot`).
-    let r = (x * x + yy * yy).sqrt();
+    let r = x.hypot(yy);
     let mut s = [0.0; 11];
     s[0] = r;
     if r > 0.0 {
@@ -90,7 +89,7 @@ pub fn to_public(y: &State) -> [f64; 11] {
         s[2] = yy.atan2(x);
         s[3] = (x * yd - yy * xd) / (r * r);
     } else {
-        s[1] = (xd * xd + yd * yd).sqrt();
+        s[1] = xd.hypot(yd);
     }
     s[4..].copy_from_slice(&y.as_slice()[4..]);
     s
