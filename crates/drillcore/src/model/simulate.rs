@@ -27,7 +27,17 @@ pub const EV_SLIP: usize = 3;
 pub const EV_STICK: usize = 4;
 /// Event index: the bit reaches the next formation interface, g = t − t_k (layered formation).
 pub const EV_LAYER: usize = 5;
-const N_EVENTS: usize = 6;
+/// Event index: the slip runs against the sliding direction, g = σ v_s + `REVERSAL` v_stick
+/// (sliding).
+pub const EV_REVERSE: usize = 6;
+const N_EVENTS: usize = 7;
+/// Sliding that starts inside the stick band (|v_s| ≤ 2 v_stick: from a stick event, from
+/// rolling, after an impact or at a layer change) has the direction in which the slip is
+/// about to grow, so its stick event g = σ v_s − v_stick starts negative and cannot fire. If
+/// the slip turns back before it has grown, the reversal event fires when σ v_s falls to
+/// −`REVERSAL` v_stick (starting at ≥ 2 v_stick > 0, so always seen); without it friction
+/// would push along the slip and pump energy into the collar without bound.
+const REVERSAL: f64 = 4.0;
 /// Relative distance inside the wall at which free flight restarts after an impact or a
 /// departure from the wall.
 const INSIDE: f64 = 1e-9;
@@ -347,6 +357,34 @@ impl Drillstring {
         });
     }
 
+    /// The slip of a sliding contact has turned back against its direction σ (see
+    /// [`EV_REVERSE`]): re-choose the mode with the slip (4 v_stick) inside the band, so
+    /// rolling is taken if the cone holds; otherwise slide with the actual slip, never again
+    /// in the direction that has just failed.
+    fn slip_reversed(&mut self, t: f64, y: &mut State) -> Jump {
+        let WallContact::Sliding { direction } = self.wall else {
+            return Jump::Continue;
+        };
+        let v_c = self.voltage(t, y);
+        let band = 2.0 * REVERSAL * self.model.options.contact.stick_velocity;
+        let mode = match wall::choose_contact(&self.model, t, y, v_c, band) {
+            Some(WallContact::Sliding { direction: d }) if d == direction => {
+                let w = WallContact::Sliding {
+                    direction: -direction,
+                };
+                (accelerations(&self.model, t, y, v_c, w).f_r > 0.0).then_some(w)
+            }
+            other => other,
+        };
+        match mode {
+            Some(mode) => {
+                self.set_mode(t, mode);
+                Jump::Continue
+            }
+            None => self.leave_wall(t, y),
+        }
+    }
+
     fn leave_wall(&mut self, t: f64, y: &mut State) -> Jump {
         let c = self.model.derived.clearance;
         let r = y[idx::X].hypot(y[idx::Y]);
@@ -402,6 +440,7 @@ impl System<11> for Drillstring {
         g[EV_LEAVE] = 1.0;
         g[EV_SLIP] = -1.0;
         g[EV_STICK] = 1.0;
+        g[EV_REVERSE] = 1.0;
         g[EV_LAYER] = match self.interfaces.get(self.next_interface) {
             Some(i) => t - i.t,
             None => -1.0,
@@ -417,8 +456,10 @@ impl System<11> for Drillstring {
             WallContact::Sliding { direction } => {
                 let f = accelerations(m, t, y, 0.0, self.wall);
                 g[EV_LEAVE] = f.f_r;
-                g[EV_STICK] =
-                    direction * wall::slip_velocity(m, y) - m.options.contact.stick_velocity;
+                let slip = direction * wall::slip_velocity(m, y);
+                let stick = m.options.contact.stick_velocity;
+                g[EV_STICK] = slip - stick;
+                g[EV_REVERSE] = slip + REVERSAL * stick;
             }
             _ => {}
         }
@@ -470,6 +511,7 @@ impl System<11> for Drillstring {
             },
             EV_LEAVE => self.leave_wall(t, y),
             EV_LAYER => self.enter_layer(t, y),
+            EV_REVERSE => self.slip_reversed(t, y),
             EV_SLIP => {
                 let v_c = self.voltage(t, y);
                 let f = accelerations(&self.model, t, y, v_c, WallContact::Rolling);
