@@ -81,55 +81,32 @@ fn option_key(field: &str) -> String {
 /// `ConfigError` (a `ValueError`) naming the configuration key; integration failures are
 /// `RuntimeError`s carrying the time.
 pub fn to_py_err(py: Python<'_>, e: &ModelError) -> PyErr {
+    let out_of_range = |key: String, value: f64, allowed: &str, context: &str| {
+        let message = format!("{key} = {value} is out of range{context}: must be {allowed}");
+        config_error(py, "ConfigError", message, &key, Some(value), allowed)
+    };
     match *e {
         ModelError::InvalidParameter {
             field,
             value,
             allowed,
-        } => {
-            let key = format!("params.{field}");
-            config_error(
-                py,
-                "ConfigError",
-                format!("{key} = {value} is out of range: must be {allowed}"),
-                &key,
-                Some(value),
-                allowed,
-            )
-        }
+        } => out_of_range(format!("params.{field}"), value, allowed, ""),
         ModelError::InvalidOption {
             field,
             value,
             allowed,
-        } => {
-            let key = option_key(field);
-            config_error(
-                py,
-                "ConfigError",
-                format!("{key} = {value} is out of range: must be {allowed}"),
-                &key,
-                Some(value),
-                allowed,
-            )
-        }
+        } => out_of_range(option_key(field), value, allowed, ""),
         ModelError::InvalidLayer {
             layer,
             field,
             value,
             allowed,
-        } => {
-            let key = format!("formation.{field}[{layer}]");
-            config_error(
-                py,
-                "ConfigError",
-                format!(
-                    "{key} = {value} is out of range (formation layer {layer}): must be {allowed}"
-                ),
-                &key,
-                Some(value),
-                allowed,
-            )
-        }
+        } => out_of_range(
+            format!("formation.{field}[{layer}]"),
+            value,
+            allowed,
+            &format!(" (formation layer {layer})"),
+        ),
         ModelError::InvalidObserver(ref o) => {
             let key = format!("observer.{}", o.name());
             let value = match *o {

@@ -261,7 +261,8 @@ pub fn solve<const N: usize, S: System<N>>(
                 &mut scratch,
             );
         if !found {
-            emit(sys, &stepper, t_out, &mut next_out, stepper.t, out);
+            let dense = &stepper.dense;
+            emit(sys, t_out, &mut next_out, stepper.t, |t| dense.eval(t), out);
             std::mem::swap(&mut scratch.g_prev, &mut scratch.g_end);
             guard.mask = 0;
             continue;
@@ -269,7 +270,8 @@ pub fn solve<const N: usize, S: System<N>>(
 
         // The earliest crossing; every event that has crossed by then fires with it.
         let t_event = scratch.roots[0].0;
-        emit(sys, &stepper, t_out, &mut next_out, t_event, out);
+        let dense = &stepper.dense;
+        emit(sys, t_out, &mut next_out, t_event, |t| dense.eval(t), out);
         let mut y = stepper.dense.eval(t_event);
         let mut reset = false;
         if scratch.roots.len() > 1 {
@@ -311,7 +313,7 @@ pub fn solve<const N: usize, S: System<N>>(
             // The event is at the end: nothing is left to integrate.
             stepper.t = t_end;
             stepper.y = y;
-            emit_point(sys, t_out, &mut next_out, t_end, &y, out);
+            emit(sys, t_out, &mut next_out, t_end, |_| y, out);
             break;
         }
         stepper.restart(sys, t_event, y, t_end, opts, reset)?;
@@ -326,33 +328,19 @@ pub fn solve<const N: usize, S: System<N>>(
     })
 }
 
-/// Emits the outputs at requested times up to and including `t_upto` from the last step's
-/// dense output.
+/// Emits the outputs at requested times up to and including `t_upto`, with the state at each
+/// given by `state` (the last step's dense output, or a fixed state at the very end).
 fn emit<const N: usize, S: System<N>>(
     sys: &S,
-    stepper: &Dopri5<N>,
     t_out: &[f64],
     next: &mut usize,
     t_upto: f64,
+    state: impl Fn(f64) -> SVector<f64, N>,
     out: &mut dyn FnMut(&S, f64, &SVector<f64, N>),
 ) {
     while *next < t_out.len() && t_out[*next] <= t_upto {
         let t = t_out[*next];
-        out(sys, t, &stepper.dense.eval(t));
-        *next += 1;
-    }
-}
-
-fn emit_point<const N: usize, S: System<N>>(
-    sys: &S,
-    t_out: &[f64],
-    next: &mut usize,
-    t: f64,
-    y: &SVector<f64, N>,
-    out: &mut dyn FnMut(&S, f64, &SVector<f64, N>),
-) {
-    while *next < t_out.len() && t_out[*next] <= t {
-        out(sys, t_out[*next], y);
+        out(sys, t, &state(t));
         *next += 1;
     }
 }
