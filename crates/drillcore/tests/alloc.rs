@@ -1,31 +1,11 @@
 //! Stepping allocates nothing: a counting global allocator sees the same number of
 //! allocations for a short and a 100× longer integration (allocation happens only at set-up).
 
-#![allow(unsafe_code)] // a counting global allocator needs `unsafe impl GlobalAlloc`
+mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System as Heap};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
+use common::allocations;
 use drillcore::integrate::{solve, Direction, Jump, Options, System};
 use nalgebra::Vector2;
-
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: delegates every call to the system allocator unchanged; it only counts.
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { Heap.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { Heap.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static A: Counting = Counting;
 
 /// An oscillator with two event functions that are sampled every step but never fire
 /// before `t = 1e6`, and a jump map (so the event machinery runs in full).
@@ -51,7 +31,7 @@ impl System<2> for Watched {
 
 fn allocations_for(t_end: f64) -> (usize, usize) {
     let opts = Options::new(1e-8, 1e-10);
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     let out = solve(
         &mut Watched,
         0.0,
@@ -62,10 +42,7 @@ fn allocations_for(t_end: f64) -> (usize, usize) {
         &mut |_, _, _| {},
     )
     .unwrap();
-    (
-        ALLOCATIONS.load(Ordering::Relaxed) - before,
-        out.stats.n_accepted,
-    )
+    (allocations() - before, out.stats.n_accepted)
 }
 
 #[test]

@@ -1,30 +1,11 @@
 //! The model's right-hand side and event functions allocate nothing, in every contact mode.
 
-#![allow(unsafe_code)] // a counting global allocator needs `unsafe impl GlobalAlloc`
+mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System as Heap};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
+use common::allocations;
 use drillcore::integrate::System;
 use drillcore::model::simulate::Drillstring;
 use drillcore::model::{to_internal, Model, ModelOptions, Params, WallContact};
-
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: delegates every call to the system allocator unchanged; it only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { Heap.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { Heap.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static A: Counting = Counting;
 
 #[test]
 fn rhs_and_events_do_not_allocate() {
@@ -46,14 +27,14 @@ fn rhs_and_events_do_not_allocate() {
         WallContact::Sliding { direction: 1.0 },
     ] {
         sys.wall = wall;
-        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let before = allocations();
         for k in 0..10_000 {
             let t = k as f64 * 1e-3;
             sys.rhs(t, &y, &mut dy);
             sys.events(t, &y, &mut g);
             acc += dy[5] + g[2];
         }
-        let after = ALLOCATIONS.load(Ordering::Relaxed);
+        let after = allocations();
         assert_eq!(after, before, "{wall:?} allocated");
     }
     assert!(acc.is_finite());

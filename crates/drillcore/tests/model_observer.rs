@@ -4,11 +4,9 @@
 //! crate's own integrator (the Python design, `drillstring.observer.design_observer`, solves
 //! the algebraic equation with scipy; the weights are the same).
 
-#![allow(unsafe_code)] // a counting global allocator needs `unsafe impl GlobalAlloc`
+mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System as Heap};
-use std::cell::Cell;
-
+use common::allocations;
 use drillcore::integrate::{self, Options, System};
 use drillcore::model::observer::{
     reduced_state, zidx, ObservedState, ObserverVector, N_MEAS, N_OBS,
@@ -18,30 +16,6 @@ use drillcore::model::{
     ObserverController, ObserverStart, Params, Simulation, WallModel, TABLE1_GAINS,
 };
 use nalgebra::{SMatrix, SVector};
-
-struct Counting;
-thread_local! {
-    // Per thread: the other tests of this binary run in parallel and allocate.
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(Cell::get)
-}
-
-// SAFETY: delegates every call to the system allocator unchanged; it only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { Heap.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { Heap.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static A: Counting = Counting;
 
 type M6 = SMatrix<f64, N_OBS, N_OBS>;
 type M46 = SMatrix<f64, N_MEAS, N_OBS>;
