@@ -20,11 +20,11 @@
 //! known contact forces the system is triangular: φ̈ from Eq. 3, then Ẍ, Ÿ. In sustained wall
 //! contact the constraint forces are unknowns and a 3×3 linear system is solved.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 use super::bit;
 use super::state::{idx, State};
-use super::Model;
+use super::{wall, Model};
 
 /// Contact between collar and borehole wall, as seen by the right-hand side.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -178,17 +178,7 @@ pub fn accelerations(model: &Model, _t: f64, y: &State, v_c: f64, wall: WallCont
             if let WallContact::Sliding { direction } = wall {
                 let mus = p.mu_w * direction;
                 // Unknowns (φ̈, a_θ, F_r); F_θ = −μ_w σ F_r.
-                let a = Matrix3::new(
-                    -me0 * sn,
-                    0.0,
-                    1.0,
-                    me0 * co,
-                    m,
-                    mus,
-                    d.j,
-                    0.0,
-                    p.e_0 * sn + mus * lever,
-                );
+                let a = wall::sliding_matrix(model, sn, co, lever, mus);
                 let b = Vector3::new(a_r_known - m * acc_r, a_t_known, a_phi);
                 let z = a.lu().solve(&b).unwrap_or(Vector3::repeat(f64::NAN));
                 phidd = z[0];
@@ -198,17 +188,7 @@ pub fn accelerations(model: &Model, _t: f64, y: &State, v_c: f64, wall: WallCont
             } else {
                 let gamma = beta;
                 // Unknowns (φ̈, F_r, F_θ); a_θ = ṙθ̇ − R φ̈ − γ v_s keeps v_s → 0.
-                let a = Matrix3::new(
-                    -me0 * sn,
-                    1.0,
-                    0.0,
-                    -m * lever,
-                    0.0,
-                    -1.0,
-                    d.j,
-                    p.e_0 * sn,
-                    -lever,
-                );
+                let a = wall::rolling_matrix(model, sn, lever);
                 let b = Vector3::new(
                     a_r_known - m * acc_r,
                     a_t_known - m * (rd_thd - gamma * vs),

@@ -76,6 +76,50 @@ pub struct ImpactOutcome {
     pub energy_after: f64,
 }
 
+/// Coefficients of the rolling problem, unknowns (Δφ̇, P_r, P_θ) of an impact or (φ̈, F_r, F_θ)
+/// of sustained contact: the impact equations (15)–(17) are the time integrals of the contact
+/// equations, so both linear systems share this matrix and differ in their right-hand sides.
+/// `sn` = sin(φ − θ), `lever` = R − e_0 cos(φ − θ).
+pub(crate) fn rolling_matrix(model: &Model, sn: f64, lever: f64) -> Matrix3<f64> {
+    let m = model.derived.m_lat;
+    let e0 = model.params.e_0;
+    Matrix3::new(
+        -m * e0 * sn,
+        1.0,
+        0.0,
+        -m * lever,
+        0.0,
+        -1.0,
+        model.derived.j,
+        e0 * sn,
+        -lever,
+    )
+}
+
+/// Coefficients of the sliding problem with F_θ = −μσ F_r, unknowns (Δφ̇, r Δθ̇, P_r) of an
+/// impact or (φ̈, a_θ, F_r) of sustained contact (see [`rolling_matrix`]); `co` = cos(φ − θ).
+pub(crate) fn sliding_matrix(
+    model: &Model,
+    sn: f64,
+    co: f64,
+    lever: f64,
+    mu_sigma: f64,
+) -> Matrix3<f64> {
+    let m = model.derived.m_lat;
+    let e0 = model.params.e_0;
+    Matrix3::new(
+        -m * e0 * sn,
+        0.0,
+        1.0,
+        m * e0 * co,
+        m,
+        mu_sigma,
+        model.derived.j,
+        0.0,
+        e0 * sn + mu_sigma * lever,
+    )
+}
+
 /// Velocity jumps of one impact for the rolling ansatz (v_s⁺ = 0): returns (Δφ̇, P_r, P_θ).
 fn rolling_jumps(model: &Model, q: &Polar, vs: f64, e: f64) -> Option<Vector3<f64>> {
     let d = &model.derived;
@@ -86,18 +130,9 @@ fn rolling_jumps(model: &Model, q: &Polar, vs: f64, e: f64) -> Option<Vector3<f6
     // (15) −M e0 sin Δφ̇ + P_r = −M Δṙ
     // (16) with r Δθ̇ = −v_s⁻ − R Δφ̇: −M (R − e0 cos) Δφ̇ − P_θ = M v_s⁻
     // (17) J Δφ̇ + e0 sin P_r − (R − e0 cos) P_θ = 0
-    let a = Matrix3::new(
-        -m * e0 * q.sn,
-        1.0,
-        0.0,
-        -m * lever,
-        0.0,
-        -1.0,
-        d.j,
-        e0 * q.sn,
-        -lever,
-    );
-    a.lu().solve(&Vector3::new(-m * drd, m * vs, 0.0))
+    rolling_matrix(model, q.sn, lever)
+        .lu()
+        .solve(&Vector3::new(-m * drd, m * vs, 0.0))
 }
 
 /// Velocity jumps for sliding with P_θ = −μ σ P_r: returns (Δφ̇, r Δθ̇, P_r).
@@ -110,18 +145,9 @@ fn sliding_jumps(model: &Model, q: &Polar, e: f64, mu_sigma: f64) -> Option<Vect
     // (15) −M e0 sin Δφ̇ + P_r = −M Δṙ
     // (16) M e0 cos Δφ̇ + M r Δθ̇ + μσ P_r = 0
     // (17) J Δφ̇ + (e0 sin + μσ (R − e0 cos)) P_r = 0
-    let a = Matrix3::new(
-        -m * e0 * q.sn,
-        0.0,
-        1.0,
-        m * e0 * q.co,
-        m,
-        mu_sigma,
-        d.j,
-        0.0,
-        e0 * q.sn + mu_sigma * lever,
-    );
-    a.lu().solve(&Vector3::new(-m * drd, 0.0, 0.0))
+    sliding_matrix(model, q.sn, q.co, lever, mu_sigma)
+        .lu()
+        .solve(&Vector3::new(-m * drd, 0.0, 0.0))
 }
 
 /// Applies the impact map of Eqs. 15–17 to `y` (on the wall, approaching it) with restitution
