@@ -53,6 +53,23 @@ pub trait System<const N: usize> {
     /// Writes `g_i(t, y)` for every event into `g` (length [`System::n_events`]).
     fn events(&self, _t: f64, _y: &SVector<f64, N>, _g: &mut [f64]) {}
 
+    /// Optional shortcut for event location: may return `true` only if no event function can
+    /// be admitted as crossing (in its [`System::direction`]) anywhere inside the step
+    /// `[t0, t1]`, for every state in the componentwise box `lo ≤ y ≤ hi` (which encloses the
+    /// step's dense output) and given `g_end`, the event functions at the step end. Then the
+    /// integrator skips sampling the step's interior points: the outcome is the same as
+    /// sampling them and finding nothing. The default, `false`, always samples.
+    fn events_cannot_cross(
+        &self,
+        _t0: f64,
+        _t1: f64,
+        _lo: &SVector<f64, N>,
+        _hi: &SVector<f64, N>,
+        _g_end: &[f64],
+    ) -> bool {
+        false
+    }
+
     /// Direction in which event `i` fires.
     fn direction(&self, _i: usize) -> Direction {
         Direction::Either

@@ -465,6 +465,60 @@ impl System<11> for Drillstring {
         }
     }
 
+    /// Free flight only (in sustained contact or with a compliant wall every step is
+    /// sampled). Each event function is shown to keep a strict sign over the step:
+    ///
+    /// * bit: g = x − s_0 sin(n_b φ) differs from its end value `g_end` by at most
+    ///   (x_hi − x_lo) + s_0 n_b (φ_hi − φ_lo) (|sin a − sin b| ≤ |a − b|), so it keeps the
+    ///   sign of `g_end` if |g_end| exceeds that (plus a rounding margin);
+    /// * wall (rigid, free flight): r² < c² on the whole box;
+    /// * layer: t − t_k < 0 up to the step end;
+    /// * leave, slip, stick, reversal: constant in free flight.
+    fn events_cannot_cross(
+        &self,
+        _t0: f64,
+        t1: f64,
+        lo: &SVector<f64, 11>,
+        hi: &SVector<f64, 11>,
+        g_end: &[f64],
+    ) -> bool {
+        if self.wall != WallContact::Free {
+            return false;
+        }
+        let m = &self.model;
+        match m.options.wall_model {
+            WallModel::None => {}
+            WallModel::Impact => {
+                let c = m.derived.clearance;
+                let sq = |i: usize| (lo[i] * lo[i]).max(hi[i] * hi[i]);
+                let r2 = sq(idx::X) + sq(idx::Y);
+                // (NaN bounds fail every comparison below, so they never skip sampling.)
+                let inside = r2 < c * c * (1.0 - 1e-6);
+                if !inside {
+                    return false;
+                }
+            }
+            WallModel::Compliant { .. } => return false,
+        }
+        if let Some(i) = self.interfaces.get(self.next_interface) {
+            let before = t1 + 1e-9 * (t1.abs() + 1.0) < i.t;
+            if !before {
+                return false;
+            }
+        }
+        if m.options.bit_contact {
+            let p = &m.params;
+            let (ax, phi) = (idx::AX, idx::PHI);
+            let spread = (hi[ax] - lo[ax]) + p.s_0 * p.n_b * (hi[phi] - lo[phi]);
+            let margin = 1e-9 * (lo[ax].abs().max(hi[ax].abs()) + p.s_0);
+            let clear = g_end[EV_BIT].abs() > spread + margin;
+            if !clear {
+                return false;
+            }
+        }
+        true
+    }
+
     fn direction(&self, i: usize) -> Direction {
         match i {
             EV_BIT => Direction::Either,
