@@ -57,24 +57,19 @@ impl<const N: usize> Dense<N> {
         self.t0 + self.h
     }
 
-    /// A componentwise enclosure `(lo, hi)` of the interpolant over the step, `θ ∈ [0, 1]`:
-    /// `y(t0 + θh) − r1 − θ r2 = θ(1 − θ)(r3 + θ(r4 + (1 − θ) r5))` with `θ(1 − θ) ≤ 1/4`, so
-    /// every value lies within `(|r3| + |r4| + |r5|)/4` of the hull of `y0 = r1` and
-    /// `y1 = r1 + r2`; widened by a relative `1e-12` of the coefficients for the rounding of
-    /// [`Dense::eval`].
-    pub fn bounds(&self) -> (SVector<f64, N>, SVector<f64, N>) {
+    /// An enclosure `(lo, hi)` of component `i` of the interpolant over the step,
+    /// `θ ∈ [0, 1]`: `y(t0 + θh) − r1 − θ r2 = θ(1 − θ)(r3 + θ(r4 + (1 − θ) r5))` with
+    /// `θ(1 − θ) ≤ 1/4`, so every value lies within `(|r3| + |r4| + |r5|)/4` of the hull of
+    /// `y0 = r1` and `y1 = r1 + r2`; widened by a relative `1e-12` of the coefficients for the
+    /// rounding of [`Dense::eval`]. NaN coefficients give NaN bounds.
+    #[inline]
+    pub fn bounds(&self, i: usize) -> (f64, f64) {
         let [r1, r2, r3, r4, r5] = &self.r;
-        let mut lo = SVector::zeros();
-        let mut hi = SVector::zeros();
-        for i in 0..N {
-            let (a, b) = (r1[i], r1[i] + r2[i]);
-            let bend = 0.25 * (r3[i].abs() + r4[i].abs() + r5[i].abs());
-            let slack =
-                1e-12 * (r1[i].abs() + r2[i].abs() + r3[i].abs() + r4[i].abs() + r5[i].abs());
-            lo[i] = a.min(b) - bend - slack;
-            hi[i] = a.max(b) + bend + slack;
-        }
-        (lo, hi)
+        let (a, b) = (r1[i], r1[i] + r2[i]);
+        let (a, b) = if a <= b { (a, b) } else { (b, a) };
+        let bend = 0.25 * (r3[i].abs() + r4[i].abs() + r5[i].abs());
+        let slack = 1e-12 * (r1[i].abs() + r2[i].abs() + 4.0 * bend);
+        (a - bend - slack, b + bend + slack)
     }
 
     /// The interpolated state at `t` (meant for `t` inside the step).
@@ -111,18 +106,12 @@ mod tests {
             &Vector2::new(1.5, 4.0),
             &k,
         );
-        let (lo, hi) = d.bounds();
         for j in 0..=1000 {
             let t = d.t0 + d.h * f64::from(j) / 1000.0;
             let y = d.eval(t);
             for i in 0..2 {
-                assert!(
-                    lo[i] <= y[i] && y[i] <= hi[i],
-                    "{t} {i}: {} {} {}",
-                    lo[i],
-                    y[i],
-                    hi[i]
-                );
+                let (lo, hi) = d.bounds(i);
+                assert!(lo <= y[i] && y[i] <= hi, "{t} {i}: {lo} {} {hi}", y[i]);
             }
         }
     }

@@ -252,7 +252,7 @@ pub fn solve<const N: usize, S: System<N>>(
             sys.events(stepper.t, &stepper.y, &mut scratch.g_end);
         }
         let found = n_events > 0
-            && !cannot_cross(sys, &stepper.dense, &scratch.g_end)
+            && !sys.events_cannot_cross(&stepper.dense, &scratch.g_end)
             && events::locate(
                 sys,
                 &stepper.dense,
@@ -327,18 +327,6 @@ pub fn solve<const N: usize, S: System<N>>(
         events: hits,
         termination: Termination::Completed,
     })
-}
-
-/// Whether the system proves that no event can cross inside the last step (then sampling
-/// its interior would find nothing; see [`System::events_cannot_cross`]).
-#[inline]
-fn cannot_cross<const N: usize, S: System<N>>(
-    sys: &S,
-    dense: &super::dense::Dense<N>,
-    g_end: &[f64],
-) -> bool {
-    let (lo, hi) = dense.bounds();
-    sys.events_cannot_cross(dense.t0, dense.t1(), &lo, &hi, g_end)
 }
 
 /// Emits the outputs at requested times up to and including `t_upto`, with the state at each

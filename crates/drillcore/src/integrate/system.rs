@@ -2,6 +2,8 @@
 
 use nalgebra::SVector;
 
+use super::dense::Dense;
+
 /// Which sign changes of an event function count as a crossing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Direction {
@@ -54,19 +56,12 @@ pub trait System<const N: usize> {
     fn events(&self, _t: f64, _y: &SVector<f64, N>, _g: &mut [f64]) {}
 
     /// Optional shortcut for event location: may return `true` only if no event function can
-    /// be admitted as crossing (in its [`System::direction`]) anywhere inside the step
-    /// `[t0, t1]`, for every state in the componentwise box `lo ≤ y ≤ hi` (which encloses the
-    /// step's dense output) and given `g_end`, the event functions at the step end. Then the
-    /// integrator skips sampling the step's interior points: the outcome is the same as
-    /// sampling them and finding nothing. The default, `false`, always samples.
-    fn events_cannot_cross(
-        &self,
-        _t0: f64,
-        _t1: f64,
-        _lo: &SVector<f64, N>,
-        _hi: &SVector<f64, N>,
-        _g_end: &[f64],
-    ) -> bool {
+    /// be admitted as crossing (in its [`System::direction`]) anywhere inside the step of
+    /// `dense`, for every state within the enclosure [`Dense::bounds`] of the step's dense
+    /// output, given `g_end`, the event functions at the step end. Then the integrator skips
+    /// sampling the step's interior points: the outcome is the same as sampling them and
+    /// finding nothing. The default, `false`, always samples.
+    fn events_cannot_cross(&self, _dense: &Dense<N>, _g_end: &[f64]) -> bool {
         false
     }
 

@@ -3,6 +3,7 @@
 
 use nalgebra::SVector;
 
+use crate::integrate::dense::Dense;
 use crate::integrate::{self, Direction, Jump, Options, Stats, System};
 
 use super::bit;
@@ -474,26 +475,32 @@ impl System<11> for Drillstring {
     /// * wall (rigid, free flight): r² < c² on the whole box;
     /// * layer: t − t_k < 0 up to the step end;
     /// * leave, slip, stick, reversal: constant in free flight.
-    fn events_cannot_cross(
-        &self,
-        _t0: f64,
-        t1: f64,
-        lo: &SVector<f64, 11>,
-        hi: &SVector<f64, 11>,
-        g_end: &[f64],
-    ) -> bool {
+    fn events_cannot_cross(&self, dense: &Dense<11>, g_end: &[f64]) -> bool {
         if self.wall != WallContact::Free {
             return false;
         }
         let m = &self.model;
+        if m.options.bit_contact {
+            let p = &m.params;
+            let (x_lo, x_hi) = dense.bounds(idx::AX);
+            let (phi_lo, phi_hi) = dense.bounds(idx::PHI);
+            let spread = (x_hi - x_lo) + p.s_0 * p.n_b * (phi_hi - phi_lo);
+            let margin = 1e-9 * (x_lo.abs().max(x_hi.abs()) + p.s_0);
+            // (NaN bounds fail every comparison here, so they never skip sampling.)
+            let clear = g_end[EV_BIT].abs() > spread + margin;
+            if !clear {
+                return false;
+            }
+        }
         match m.options.wall_model {
             WallModel::None => {}
             WallModel::Impact => {
                 let c = m.derived.clearance;
-                let sq = |i: usize| (lo[i] * lo[i]).max(hi[i] * hi[i]);
-                let r2 = sq(idx::X) + sq(idx::Y);
-                // (NaN bounds fail every comparison below, so they never skip sampling.)
-                let inside = r2 < c * c * (1.0 - 1e-6);
+                let sq = |i: usize| {
+                    let (lo, hi) = dense.bounds(i);
+                    (lo * lo).max(hi * hi)
+                };
+                let inside = sq(idx::X) + sq(idx::Y) < c * c * (1.0 - 1e-6);
                 if !inside {
                     return false;
                 }
@@ -501,18 +508,9 @@ impl System<11> for Drillstring {
             WallModel::Compliant { .. } => return false,
         }
         if let Some(i) = self.interfaces.get(self.next_interface) {
+            let t1 = dense.t1();
             let before = t1 + 1e-9 * (t1.abs() + 1.0) < i.t;
             if !before {
-                return false;
-            }
-        }
-        if m.options.bit_contact {
-            let p = &m.params;
-            let (ax, phi) = (idx::AX, idx::PHI);
-            let spread = (hi[ax] - lo[ax]) + p.s_0 * p.n_b * (hi[phi] - lo[phi]);
-            let margin = 1e-9 * (lo[ax].abs().max(hi[ax].abs()) + p.s_0);
-            let clear = g_end[EV_BIT].abs() > spread + margin;
-            if !clear {
                 return false;
             }
         }
