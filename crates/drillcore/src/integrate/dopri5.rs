@@ -140,9 +140,7 @@ impl<const N: usize> Dopri5<N> {
                     arg += self.k[j] * (h * a);
                 }
             }
-            let mut ks = SVector::zeros();
-            sys.rhs(self.t + C[s] * h, &arg, &mut ks);
-            self.k[s] = ks;
+            sys.rhs(self.t + C[s] * h, &arg, &mut self.k[s]);
             match s {
                 5 => self.y_stage6 = arg,
                 6 => self.y1 = arg,
