@@ -195,7 +195,7 @@ fn run_built(
         let case = build()?;
         let mut keep = |i: usize, x: &Sample| {
             if let Some(spec) = series {
-                if i % spec.every.max(1) == 0 {
+                if i.is_multiple_of(spec.every.max(1)) {
                     for (v, sig) in kept.iter_mut().zip(&spec.signals) {
                         v.push(sig.of(x));
                     }

@@ -222,7 +222,8 @@ impl<const N: usize> Dopri5<N> {
                 let mut h_new = self.controller.accept(h, err);
                 self.stats.n_accepted += 1;
                 if opts.stiffness_check > 0
-                    && (self.stats.n_accepted % opts.stiffness_check == 0 || self.stiff_hits > 0)
+                    && (self.stats.n_accepted.is_multiple_of(opts.stiffness_check)
+                        || self.stiff_hits > 0)
                 {
                     self.stiffness_test(h);
                 }
