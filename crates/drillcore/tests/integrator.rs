@@ -407,6 +407,11 @@ fn two_roots_inside_one_step_are_caught_by_interior_samples() {
 /// `y' = −y`; at `t = 1` (event on the clock state) the state jumps by `+10`.
 struct Kick {
     mode_fast: bool,
+    /// Added to y at the event.
+    kick: f64,
+    /// Whether the rate switches from 1 to 1000 at the event.
+    to_fast: bool,
+    /// What the jump map reports.
     jump: Jump,
 }
 impl System<2> for Kick {
@@ -421,10 +426,8 @@ impl System<2> for Kick {
         g[0] = y[1] - 1.0;
     }
     fn jump(&mut self, _i: usize, _t: f64, y: &mut Vector2<f64>) -> Jump {
-        match self.jump {
-            Jump::Reset => y[0] += 10.0,
-            _ => self.mode_fast = true,
-        }
+        y[0] += self.kick;
+        self.mode_fast |= self.to_fast;
         self.jump
     }
 }
@@ -434,6 +437,8 @@ fn after_a_jump_the_derivative_is_fresh() {
     // A stale FSAL derivative would carry −y(1⁻) into the first step after the jump.
     let mut sys = Kick {
         mode_fast: false,
+        kick: 10.0,
+        to_fast: false,
         jump: Jump::Reset,
     };
     let opts = Options::new(1e-10, 1e-12);
@@ -461,6 +466,8 @@ fn after_a_mode_change_the_step_size_is_not_stale() {
     let exact = (-1.0f64).exp() * (-1000.0f64 * 0.01).exp();
     let mut carried = Kick {
         mode_fast: false,
+        kick: 0.0,
+        to_fast: true,
         jump: Jump::Continue,
     };
     let out = solve(
@@ -476,26 +483,12 @@ fn after_a_mode_change_the_step_size_is_not_stale() {
     assert!((out.y[0] - exact).abs() < 1e-9, "{} vs {exact}", out.y[0]);
     let rejected_carried = out.stats.n_rejected;
 
-    struct Rate(Kick);
-    impl System<2> for Rate {
-        fn rhs(&self, t: f64, y: &Vector2<f64>, dy: &mut Vector2<f64>) {
-            self.0.rhs(t, y, dy)
-        }
-        fn n_events(&self) -> usize {
-            1
-        }
-        fn events(&self, t: f64, y: &Vector2<f64>, g: &mut [f64]) {
-            self.0.events(t, y, g)
-        }
-        fn jump(&mut self, _i: usize, _t: f64, _y: &mut Vector2<f64>) -> Jump {
-            self.0.mode_fast = true;
-            Jump::Reset
-        }
-    }
-    let mut reset = Rate(Kick {
+    let mut reset = Kick {
         mode_fast: false,
+        kick: 0.0,
+        to_fast: true,
         jump: Jump::Reset,
-    });
+    };
     let out = solve(
         &mut reset,
         0.0,
