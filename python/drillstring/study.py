@@ -69,6 +69,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from .config import Config, preset
+from .config import _check_int as _int
 from .errors import ConfigError, ConfigTypeError
 from .formation import Distribution, RandomLayers, case_rng, distribution_from_dict
 
@@ -411,24 +412,6 @@ def load_study_spec(path: str | Path) -> Study:
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
     return Study.from_dict(data, root=path.parent)
-
-
-def _int(where: str, value: object, lo: int) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise ConfigTypeError(
-            f"{where} must be an integer >= {lo}, got {type(value).__name__} {value!r}",
-            field=where,
-            value=value,
-            allowed=f"an integer >= {lo}",
-        )
-    if value < lo:
-        raise ConfigError(
-            f"{where} = {value!r} is out of range: allowed an integer >= {lo}",
-            field=where,
-            value=value,
-            allowed=f"an integer >= {lo}",
-        )
-    return int(value)
 
 
 def _reject(table: object, allowed: Sequence[str], where: str) -> None:
