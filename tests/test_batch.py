@@ -176,9 +176,10 @@ def test_decimated_series(base):
     assert np.isnan(got["series.x"][1]).all()  # the invalid case did not run
     single = core.simulate(dict(base, **{"params.omega_d": 10.0}))
     idx = np.arange(0, single["t"].size, 100)
-    np.testing.assert_array_equal(got["series.bit_speed"][0], single["signals"]["bit_speed"][idx])
-    np.testing.assert_array_equal(got["series.x"][0], single["states"][idx, 9])
-    np.testing.assert_array_equal(got["series.wob"][0], single["signals"]["wob"][idx])
+    signals, states = single["outputs"].signals(), single["outputs"].states()
+    np.testing.assert_array_equal(got["series.bit_speed"][0], signals["bit_speed"][idx])
+    np.testing.assert_array_equal(got["series.x"][0], states[idx, 9])
+    np.testing.assert_array_equal(got["series.wob"][0], signals["wob"][idx])
     with pytest.raises(ConfigError, match="unknown series signal"):
         core.simulate_batch(base, ov, series={"signals": ["nope"]})
     with pytest.raises(ConfigError, match="one time grid"):

@@ -110,7 +110,7 @@ def test_the_observer_needs_its_matrices_and_checks_their_shapes():
     lqr = _config("lqr", t_end=0.1).to_core_dict()
     with pytest.raises(ds.ConfigError, match="does not use them"):
         _drillcore.simulate(lqr, arrays)
-    assert "bit_speed_estimate" not in _drillcore.simulate(lqr, {})["signals"]
+    assert "bit_speed_estimate" not in _drillcore.simulate(lqr, {})["outputs"].signals()
     # Other entry points cannot run the observer loop and say so.
     with pytest.raises(ds.ConfigError, match="controller.kind"):
         _drillcore.derivative(core, 0.0, _drillcore.initial_state(lqr)[0])
@@ -122,14 +122,14 @@ def test_given_start_and_nested_lists_are_accepted():
     default = _drillcore.simulate(cfg.to_core_dict(), arrays)
     # z0 equal to the default start (off-bottom steady state) gives the same run.
     d = cfg.params.derived()
-    z0 = [-d.c_v * W_D / d.k_t, d.c_v * W_D / d.k_t, 0.0, 0.0, default["states"][0, 8],
+    z0 = [-d.c_v * W_D / d.k_t, d.c_v * W_D / d.k_t, 0.0, 0.0, default["outputs"].states()[0, 8],
           d.c_v * W_D]  # fmt: skip
     given = _drillcore.simulate(cfg.to_core_dict(), dict(arrays, z0=z0))
     np.testing.assert_allclose(
-        given["signals"]["bit_speed_estimate"],
-        default["signals"]["bit_speed_estimate"],
+        given["outputs"].signals()["bit_speed_estimate"],
+        default["outputs"].signals()["bit_speed_estimate"],
         rtol=1e-9,
         atol=1e-9,
     )
     cold = _drillcore.simulate(cfg.to_core_dict(), dict(arrays, z0=np.zeros(6)))
-    assert cold["signals"]["bit_speed_estimate"][0] == 0.0 + W_D
+    assert cold["outputs"].signals()["bit_speed_estimate"][0] == 0.0 + W_D

@@ -399,8 +399,8 @@ def test_decimated_series_are_kept_per_case(tmp_path):
         core[key] = float(df.loc[4, key])
     raw = _drillcore.simulate(core)
     np.testing.assert_array_equal(t, raw["t"][::10])
-    np.testing.assert_array_equal(bit[4], raw["signals"]["bit_speed"][::10])
-    np.testing.assert_array_equal(wob[4], raw["signals"]["wob"][::10])
+    np.testing.assert_array_equal(bit[4], raw["outputs"].signals()["bit_speed"][::10])
+    np.testing.assert_array_equal(wob[4], raw["outputs"].signals()["wob"][::10])
     assert run_study(study, tmp_path, progress=False).skipped == [0, 1]
     with pytest.raises(StudyError, match="no series 'x'"):
         load_series(tmp_path, "x")

@@ -31,6 +31,16 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 BoolArray = npt.NDArray[np.bool_]
 
+class Outputs:
+    """The stored outputs of one run; states and signals are computed on each call."""
+
+    def states(self) -> FloatArray:
+        """The states (n, 11) in ``state_names`` order."""
+    def signals(self) -> dict[str, npt.NDArray[Any]]:
+        """The derived signals: dict of (n,) arrays (``contact_mode`` uint8; observer runs add
+        ``bit_speed_estimate``)."""
+    def __len__(self) -> int: ...
+
 def simulate(
     config: dict[str, Any], observer: dict[str, npt.ArrayLike] | None = None
 ) -> dict[str, Any]:
@@ -40,12 +50,13 @@ def simulate(
     ``ConfigError`` naming ``controller.kind``) and rejected for the other kinds; an empty dict
     counts as none. Bad shapes or entries raise ``ConfigError`` (a ``ValueError``) such as
     "observer.A: expected (6, 6) but found (5, 5)". Observer runs add
-    ``signals["bit_speed_estimate"]`` (rad/s).
+    ``signals()["bit_speed_estimate"]`` (rad/s).
 
-    Returns ``t`` (n,), ``states`` (n, 11) in ``state_names`` order,
-    ``signals`` (dict of (n,) arrays), ``events`` (columnar dict: ``kind`` in ``"impact",
-    "lift_off", "touch_down", "contact_mode", "layer_change"``, ``t``, ``approach_velocity``,
-    ``p_r``, ``p_theta``, ``rolling``, ``from``, ``to``, ``layer``; entries that do not apply are
+    Returns ``t`` (n,), ``state_names``, ``outputs`` (an :class:`Outputs`: ``states()``
+    (n, 11) and ``signals()``, computed when called), ``events`` (columnar dict: ``kind`` in
+    ``"impact", "lift_off", "touch_down", "contact_mode", "layer_change"``, ``t``,
+    ``approach_velocity``, ``p_r``, ``p_theta``, ``rolling``, ``from``, ``to``, ``layer``;
+    entries that do not apply are
     NaN / None), ``stats``, ``summary``, ``f_bar`` and ``failure`` (None or a dict ``kind``,
     ``t``, ``message``). Honors the ``formation.*`` keys."""
 

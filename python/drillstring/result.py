@@ -9,7 +9,7 @@ output grid of the run. Everything is SI.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -58,9 +58,13 @@ _EVENT_FLOATS = ("t", "approach_velocity", "p_r", "p_theta")
 _META_KEY = b"drillstring"
 
 
-@dataclass(frozen=True, eq=False)
 class Result:
     """One simulation's outputs.
+
+    A result straight from :func:`drillstring.simulate` converts its time series lazily: the
+    states, signals and event table are built from the core's stored outputs on first access
+    (and then kept), so a caller that reads only :attr:`summary` or :attr:`stats` does not pay
+    for them.
 
     Attributes
     ----------
@@ -85,30 +89,63 @@ class Result:
         outputs up to the failure are kept.
     """
 
-    config: Config
-    t: np.ndarray
-    states: np.ndarray
-    signals: dict[str, np.ndarray]
-    events: pd.DataFrame
-    stats: dict[str, Any]
-    summary: dict[str, Any]
-    failure: dict[str, Any] | None
+    def __init__(
+        self,
+        config: Config,
+        t: np.ndarray,
+        states: np.ndarray | Callable[[], np.ndarray],
+        signals: dict[str, np.ndarray] | Callable[[], dict[str, np.ndarray]],
+        events: pd.DataFrame | Callable[[], pd.DataFrame],
+        stats: dict[str, Any],
+        summary: dict[str, Any],
+        failure: dict[str, Any] | None,
+    ) -> None:
+        self.config = config
+        self.t = t
+        self._lazy = {"states": states, "signals": signals, "events": events}
+        self.stats = stats
+        self.summary = summary
+        self.failure = failure
 
     @classmethod
     def from_core(cls, config: Config, raw: dict[str, Any]) -> Result:
         """Wraps the dict returned by ``_drillcore.simulate``."""
-        signals = {k: np.asarray(v) for k, v in raw["signals"].items() if k != "current"}
-        events = pd.DataFrame({k: raw["events"][k] for k in _EVENT_COLUMNS})
+        outputs = raw["outputs"]
+
+        def signals() -> dict[str, np.ndarray]:
+            return {k: v for k, v in outputs.signals().items() if k != "current"}
+
         return cls(
             config=config,
             t=np.asarray(raw["t"]),
-            states=np.asarray(raw["states"]),
+            states=outputs.states,
             signals=signals,
-            events=events,
+            events=lambda: pd.DataFrame({k: raw["events"][k] for k in _EVENT_COLUMNS}),
             stats=dict(raw["stats"]),
             summary=dict(raw["summary"]),
             failure=None if raw["failure"] is None else dict(raw["failure"]),
         )
+
+    def _get(self, name: str) -> Any:
+        value = self._lazy[name]
+        if callable(value):
+            value = self._lazy[name] = value()
+        return value
+
+    @property
+    def states(self) -> np.ndarray:
+        """States ``(n, 11)`` in the public order :data:`STATE_NAMES`."""
+        return self._get("states")
+
+    @property
+    def signals(self) -> dict[str, np.ndarray]:
+        """Derived signals on the output grid (units in :data:`UNITS`)."""
+        return self._get("signals")
+
+    @property
+    def events(self) -> pd.DataFrame:
+        """The event log as a table (see the class docstring)."""
+        return self._get("events")
 
     @property
     def ok(self) -> bool:

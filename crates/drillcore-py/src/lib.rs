@@ -86,40 +86,63 @@ fn simulate<'py>(
     simulation_to_dict(py, sim)
 }
 
-/// Converts a finished run; the time series are moved into numpy arrays, not copied.
-fn simulation_to_dict(py: Python<'_>, mut sim: Simulation) -> PyResult<Bound<'_, PyDict>> {
+/// The stored outputs of one run (`simulate(...)["outputs"]`): the public states and the
+/// derived signals are computed from the stored internal states when asked for, so a caller
+/// that reads only the summary or the events does not pay for them.
+#[pyclass(frozen, module = "drillstring._drillcore")]
+struct Outputs {
+    sim: Simulation,
+}
+
+#[pymethods]
+impl Outputs {
+    /// The states `(n, 11)` in `state_names` order.
+    fn states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.sim.t.len();
+        let flat = py.detach(|| self.sim.states().into_flattened());
+        PyArray1::from_vec(py, flat).reshape([n, 11])
+    }
+
+    /// The derived signals: a dict of `(n,)` arrays (`contact_mode` as uint8).
+    fn signals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let g = py.detach(|| self.sim.signals());
+        let signals = PyDict::new(py);
+        for (name, v) in [
+            ("wob", g.wob),
+            ("tob", g.tob),
+            ("top_torque", g.top_torque),
+            ("v_c", g.v_c),
+            ("current", g.current),
+            ("bit_speed", g.bit_speed),
+            ("table_speed", g.table_speed),
+            ("lateral_r", g.lateral_r),
+            ("wall_force", g.wall_force),
+        ] {
+            signals.set_item(name, PyArray1::from_vec(py, v))?;
+        }
+        signals.set_item("contact_mode", PyArray1::from_vec(py, g.contact_mode))?;
+        // Only the observer loop has an estimate; other runs keep equal-length signal columns.
+        if !g.bit_speed_estimate.is_empty() {
+            signals.set_item(
+                "bit_speed_estimate",
+                PyArray1::from_vec(py, g.bit_speed_estimate),
+            )?;
+        }
+        Ok(signals)
+    }
+
+    /// Number of output samples.
+    fn __len__(&self) -> usize {
+        self.sim.t.len()
+    }
+}
+
+/// Converts a finished run: the output times, events, statistics and summary at once, the
+/// states and signals behind an [`Outputs`] handle.
+fn simulation_to_dict(py: Python<'_>, sim: Simulation) -> PyResult<Bound<'_, PyDict>> {
     let out = PyDict::new(py);
-    out.set_item("t", PyArray1::from_vec(py, std::mem::take(&mut sim.t)))?;
-    let n = sim.states.len();
-    let flat = std::mem::take(&mut sim.states).into_flattened();
-    out.set_item("states", PyArray1::from_vec(py, flat).reshape([n, 11])?)?;
+    out.set_item("t", PyArray1::from_slice(py, &sim.t))?;
     out.set_item("state_names", PyList::new(py, model::PUBLIC_NAMES)?)?;
-
-    let g = std::mem::take(&mut sim.signals);
-    let signals = PyDict::new(py);
-    for (name, v) in [
-        ("wob", g.wob),
-        ("tob", g.tob),
-        ("top_torque", g.top_torque),
-        ("v_c", g.v_c),
-        ("current", g.current),
-        ("bit_speed", g.bit_speed),
-        ("table_speed", g.table_speed),
-        ("lateral_r", g.lateral_r),
-        ("wall_force", g.wall_force),
-    ] {
-        signals.set_item(name, PyArray1::from_vec(py, v))?;
-    }
-    signals.set_item("contact_mode", PyArray1::from_vec(py, g.contact_mode))?;
-    // Only the observer loop has an estimate; other runs keep equal-length signal columns.
-    if !g.bit_speed_estimate.is_empty() {
-        signals.set_item(
-            "bit_speed_estimate",
-            PyArray1::from_vec(py, g.bit_speed_estimate),
-        )?;
-    }
-    out.set_item("signals", signals)?;
-
     out.set_item("events", events_to_dict(py, &sim.events)?)?;
 
     let s = &sim.stats;
@@ -164,6 +187,7 @@ fn simulation_to_dict(py: Python<'_>, mut sim: Simulation) -> PyResult<Bound<'_,
             out.set_item("failure", f)?;
         }
     }
+    out.set_item("outputs", Outputs { sim })?;
     Ok(out)
 }
 
@@ -326,5 +350,6 @@ fn _drillcore(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(initial_state, m)?)?;
     m.add_function(wrap_pyfunction!(derived, m)?)?;
     m.add_function(wrap_pyfunction!(batch::simulate_batch, m)?)?;
+    m.add_class::<Outputs>()?;
     Ok(())
 }

@@ -30,9 +30,10 @@ fn window(sim: &Simulation, t0: f64, t1: f64) -> Window {
         .collect();
     let n = idx.len() as f64;
     let mean = |f: &dyn Fn(usize) -> f64| idx.iter().map(|&i| f(i)).sum::<f64>() / n;
-    let wob = |i: usize| sim.signals.wob[i];
-    let x = |i: usize| sim.states[i][9];
-    let w = |i: usize| sim.states[i][5];
+    let (states, signals) = (sim.states(), sim.signals());
+    let wob = |i: usize| signals.wob[i];
+    let x = |i: usize| states[i][9];
+    let w = |i: usize| states[i][5];
     let wm = mean(&wob);
     let xm = mean(&x);
     let bm = mean(&w);
@@ -75,7 +76,7 @@ fn window(sim: &Simulation, t0: f64, t1: f64) -> Window {
         zero_crossing_axial: std::f64::consts::PI * crossings / (n * dt),
         min_bit_speed: idx.iter().map(|&i| w(i)).fold(f64::INFINITY, f64::min),
         bit_speed_std: mean(&|i| (w(i) - bm).powi(2)).sqrt(),
-        peak_lateral: idx.iter().map(|&i| sim.states[i][0]).fold(0.0, f64::max),
+        peak_lateral: idx.iter().map(|&i| states[i][0]).fold(0.0, f64::max),
         off_bottom: idx.iter().filter(|&&i| wob(i) == 0.0).count() as f64 / n,
     }
 }

@@ -58,7 +58,7 @@ fn main() {
     }
     let c = p.derived().clearance;
     let over = sim
-        .signals
+        .signals()
         .lateral_r
         .iter()
         .map(|r| r - c)
@@ -68,7 +68,7 @@ fn main() {
         sim.frictionless_fallbacks
     );
     let mut modes = [0usize; 4];
-    for m in &sim.signals.contact_mode {
+    for m in &sim.signals().contact_mode {
         modes[*m as usize] += 1;
     }
     println!("samples per mode (free, rolling, sliding, compliant): {modes:?}");

@@ -31,8 +31,8 @@ fn main() {
     println!("first lift-off: {first_lift:?}");
     let step = (sim.t.len() / 60).max(1);
     println!("   t      phidot  phirt_dot   wob       tob      top_tq    r       mode");
+    let g = sim.signals();
     for i in (0..sim.t.len()).step_by(step) {
-        let g = &sim.signals;
         println!(
             "{:6.2} {:8.3} {:8.3} {:9.0} {:9.0} {:9.0} {:8.5} {}",
             sim.t[i],

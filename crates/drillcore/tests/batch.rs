@@ -140,13 +140,14 @@ fn decimated_series_are_the_full_run_samples() {
         // The series does not change the summary.
         assert_eq!(r.run, q.run);
         let sim = simulate(&case.params, &case.options).unwrap();
+        let (states, signals) = (sim.states(), sim.signals());
         let every: Vec<usize> = (0..sim.t.len()).step_by(10).collect();
         assert_eq!(r.series.len(), 3);
         assert_eq!(r.series[0].len(), every.len());
         for (k, &i) in every.iter().enumerate() {
-            assert_eq!(r.series[0][k], sim.signals.bit_speed[i]);
-            assert_eq!(r.series[1][k], sim.signals.wob[i]);
-            assert_eq!(r.series[2][k], sim.states[i][9]);
+            assert_eq!(r.series[0][k], signals.bit_speed[i]);
+            assert_eq!(r.series[1][k], signals.wob[i]);
+            assert_eq!(r.series[2][k], states[i][9]);
         }
     }
 }

@@ -39,7 +39,7 @@ fn energy_drift(p: &Params, o: &ModelOptions) -> (f64, f64) {
     assert!(sim.failure.is_none(), "{:?}", sim.failure);
     let model = Model::new(*p, *o).unwrap();
     let e: Vec<f64> = sim
-        .states
+        .states()
         .iter()
         .map(|s| total_energy(&model, &to_internal(s)))
         .collect();

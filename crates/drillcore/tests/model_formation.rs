@@ -22,8 +22,9 @@ fn window(sim: &Simulation, t0: f64, t1: f64) -> Window {
         .filter(|&i| sim.t[i] >= t0 && sim.t[i] < t1)
         .collect();
     let n = idx.len() as f64;
-    let wob: Vec<f64> = idx.iter().map(|&i| sim.signals.wob[i]).collect();
-    let x: Vec<f64> = idx.iter().map(|&i| sim.states[i][9]).collect();
+    let (states, signals) = (sim.states(), sim.signals());
+    let wob: Vec<f64> = idx.iter().map(|&i| signals.wob[i]).collect();
+    let x: Vec<f64> = idx.iter().map(|&i| states[i][9]).collect();
     let t: Vec<f64> = idx.iter().map(|&i| sim.t[i]).collect();
     let wm = wob.iter().sum::<f64>() / n;
     let xm = x.iter().sum::<f64>() / n;
@@ -91,7 +92,7 @@ fn one_layer_is_the_homogeneous_run() {
         layers: vec![Layer::from_params(&p, 1.0)],
     };
     let b = simulate_formation(&p, &o, &f).unwrap();
-    assert_eq!(a.states, b.states);
+    assert_eq!(a.states(), b.states());
     assert_eq!(a.summary, b.summary);
 }
 

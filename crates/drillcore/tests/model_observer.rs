@@ -175,7 +175,7 @@ fn off_bottom_the_error_follows_the_linear_error_dynamics() {
     .unwrap()
     .y;
     let last = sim.t.len() - 1;
-    let bit_error = sim.signals.bit_speed_estimate[last] - sim.signals.bit_speed[last];
+    let bit_error = sim.signals().bit_speed_estimate[last] - sim.signals().bit_speed[last];
     let initial = (ObserverVector::zeros() - z_true0)[zidx::BIT_SPEED].abs();
     assert!(
         (bit_error - e_end[zidx::BIT_SPEED]).abs() < 1e-6 * initial.max(1.0),
@@ -194,7 +194,7 @@ struct Metrics {
 
 fn metrics(sim: &Simulation, w: f64) -> Metrics {
     let t_end = *sim.t.last().unwrap();
-    let v = &sim.signals.bit_speed;
+    let v = &sim.signals().bit_speed;
     let last: Vec<usize> = after(sim, t_end - 10.0).collect();
     Metrics {
         min_bit_speed_after_5s: after(sim, 5.0).map(|i| v[i]).fold(f64::INFINITY, f64::min),
@@ -222,7 +222,7 @@ fn table1_observer_loop_suppresses_stick_slip_and_tracks_the_bit_speed() {
     let obs = kalman_observer(&p, ObserverStart::OffBottom);
     let sim = simulate_observed(&p, &o, &obs).unwrap();
     assert!(sim.failure.is_none(), "{:?}", sim.failure);
-    let g = &sim.signals;
+    let g = &sim.signals();
     let rms_error = |t0: f64, t1: f64| {
         let idx: Vec<usize> = after(&sim, t0).filter(|&i| sim.t[i] <= t1).collect();
         let s: f64 = idx

@@ -37,7 +37,7 @@ fn open_loop_table1_shows_stick_slip_and_bit_bounce() {
     let first = lift_offs[0];
     // Bit speed reached before the first bounce.
     let i = sample_at(&sim, first);
-    let peak_before = sim.signals.bit_speed[..=i]
+    let peak_before = sim.signals().bit_speed[..=i]
         .iter()
         .copied()
         .fold(0.0, f64::max);
@@ -82,7 +82,7 @@ fn open_loop_table1_shows_stick_slip_and_bit_bounce() {
     );
     let before_first_slip = sample_at(&sim, 3.0);
     assert!(
-        sim.signals.wob[..before_first_slip]
+        sim.signals().wob[..before_first_slip]
             .iter()
             .all(|&f| f > 0.0),
         "on bottom while sticking"
@@ -96,12 +96,12 @@ fn closed_loop_table1_suppresses_stick_slip_and_bit_bounce() {
     let w = p.omega_d;
     let lift_offs = s.n_lift_offs;
     let after = sample_at(&sim, 5.0);
-    let min_after = sim.signals.bit_speed[after..]
+    let min_after = sim.signals().bit_speed[after..]
         .iter()
         .copied()
         .fold(f64::INFINITY, f64::min);
     let last = sample_at(&sim, 60.0);
-    let dev_last = sim.signals.bit_speed[last..]
+    let dev_last = sim.signals().bit_speed[last..]
         .iter()
         .map(|v| (v - w).abs())
         .fold(0.0, f64::max);
@@ -110,7 +110,10 @@ fn closed_loop_table1_suppresses_stick_slip_and_bit_bounce() {
         sim.stats
     );
     assert_eq!(lift_offs, 0, "no bit bounce");
-    assert!(sim.signals.wob.iter().all(|&f| f > 0.0), "always on bottom");
+    assert!(
+        sim.signals().wob.iter().all(|&f| f > 0.0),
+        "always on bottom"
+    );
     assert!(
         min_after > 0.3 * w,
         "no stick-slip after the transient: {min_after}"
@@ -138,8 +141,8 @@ fn outputs_are_on_the_requested_grid_and_consistent() {
         assert!((t - 0.1 * k as f64).abs() < 1e-12);
     }
     let d = p.derived();
-    for (i, s) in sim.states.iter().enumerate() {
-        let g = &sim.signals;
+    let g = sim.signals();
+    for (i, s) in sim.states().iter().enumerate() {
         assert_eq!(g.bit_speed[i], s[5]);
         assert_eq!(g.table_speed[i], s[7]);
         assert_eq!(g.current[i], s[8]);
@@ -154,9 +157,9 @@ fn outputs_are_on_the_requested_grid_and_consistent() {
         assert!((g.wob[i] - wob).abs() < 1e-6);
     }
     // Initial state of MODEL-NOTES: WOB = F_0, steady rotation at ω_d.
-    assert!((sim.signals.wob[0] - p.f_0).abs() < 1e-6);
-    assert!((sim.states[0][5] - p.omega_d).abs() < 1e-12);
-    assert!((sim.signals.top_torque[0] - d.c_v * p.omega_d).abs() < 1e-9);
+    assert!((sim.signals().wob[0] - p.f_0).abs() < 1e-6);
+    assert!((sim.states()[0][5] - p.omega_d).abs() < 1e-12);
+    assert!((sim.signals().top_torque[0] - d.c_v * p.omega_d).abs() < 1e-9);
 }
 
 #[test]
@@ -175,7 +178,7 @@ fn integration_failure_keeps_outputs_and_reports_the_time() {
     assert!(err.to_string().contains("step budget"));
     // Outputs up to the failure are kept.
     assert!(!sim.t.is_empty() && *sim.t.last().unwrap() <= t_fail);
-    assert_eq!(sim.t.len(), sim.signals.wob.len());
+    assert_eq!(sim.t.len(), sim.signals().wob.len());
 }
 
 #[test]
@@ -192,7 +195,7 @@ fn literal_tob_reading_defeats_the_table1_gains() {
     let sim = simulate(&p, &o).unwrap();
     assert!(sim.failure.is_none(), "{:?}", sim.failure);
     let late = sample_at(&sim, 15.0);
-    let min_late = sim.signals.bit_speed[late..]
+    let min_late = sim.signals().bit_speed[late..]
         .iter()
         .copied()
         .fold(f64::INFINITY, f64::min);

@@ -67,7 +67,7 @@ fn sliding_slip_that_turns_back_is_caught_and_the_layered_case_completes() {
     assert!(sim.summary.peak_lateral <= c * (1.0 + 1e-6));
     assert!(sim.summary.peak_bit_speed < 3.0 * p.omega_d);
     assert!(sim.summary.min_bit_speed > -p.omega_d);
-    assert!(sim.signals.wall_force.iter().all(|f| f.abs() < 1e7));
+    assert!(sim.signals().wall_force.iter().all(|f| f.abs() < 1e7));
     // The case does exercise sustained contact with lift-offs.
     assert!(sim.summary.wall_contact_fraction > 0.1);
     assert!(sim.summary.n_lift_offs > 0);

@@ -221,7 +221,7 @@ fn impacts_and_sustained_contact_run_to_the_end_without_tunnelling() {
         })
         .count();
     let over = sim
-        .signals
+        .signals()
         .lateral_r
         .iter()
         .map(|r| r - c)
@@ -242,7 +242,12 @@ fn impacts_and_sustained_contact_run_to_the_end_without_tunnelling() {
         assert!(v > 0.0 && pr >= 0.0 && pt.abs() <= p.mu_w * pr * (1.0 + 1e-9));
     }
     // In sustained contact the wall pushes (F_r ≥ 0).
-    for (m, f) in sim.signals.contact_mode.iter().zip(&sim.signals.wall_force) {
+    for (m, f) in sim
+        .signals()
+        .contact_mode
+        .iter()
+        .zip(&sim.signals().wall_force)
+    {
         if *m == 1 || *m == 2 {
             assert!(*f >= -1e-6, "tensile contact force {f}");
         }
@@ -261,12 +266,17 @@ fn compliant_wall_is_selectable_and_runs() {
     assert!(sim.failure.is_none(), "{:?}", sim.failure);
     let c = p.derived().clearance;
     let over = sim
-        .signals
+        .signals()
         .lateral_r
         .iter()
         .map(|r| r - c)
         .fold(f64::NEG_INFINITY, f64::max);
-    let pressing = sim.signals.contact_mode.iter().filter(|m| **m == 3).count();
+    let pressing = sim
+        .signals()
+        .contact_mode
+        .iter()
+        .filter(|m| **m == 3)
+        .count();
     eprintln!(
         "compliant: max penetration {over:e}, samples in contact {pressing}, stats {:?}",
         sim.stats
@@ -288,7 +298,7 @@ fn perfectly_plastic_chattering_ends_in_contact() {
     assert!(sim.summary.wall_contact_fraction > 0.0);
     let c = p.derived().clearance;
     let over = sim
-        .signals
+        .signals()
         .lateral_r
         .iter()
         .map(|r| r - c)
@@ -307,7 +317,7 @@ fn high_wall_friction_gives_rolling_contact_with_the_constraint_held() {
     assert!(sim.failure.is_none(), "{:?}", sim.failure);
     let d = p.derived();
     let (mut n_roll, mut max_slip, mut max_gap) = (0, 0.0f64, 0.0f64);
-    for (s, m) in sim.states.iter().zip(&sim.signals.contact_mode) {
+    for (s, m) in sim.states().iter().zip(&sim.signals().contact_mode) {
         if *m == 1 {
             n_roll += 1;
             let vs = s[0] * s[3] + d.r_collar * s[5];

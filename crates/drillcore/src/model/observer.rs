@@ -41,7 +41,7 @@ use crate::integrate::{self, Direction, Jump, System};
 
 use super::rhs::{accelerations, WallContact};
 use super::simulate::{
-    integrator_options, output_times, record_with, summarise, Drillstring, Simulation,
+    integrator_options, output_times, record_observed, Drillstring, Simulation, SummaryAccumulator,
 };
 use super::state::{idx, State};
 use super::{Controller, Formation, Model, ModelError, ModelOptions, Params};
@@ -425,15 +425,8 @@ pub fn simulate_observed_formation(
     let times = output_times(opts.t_end, opts.output_dt);
     let iopts = integrator_options::<N_OBSERVED>(&opts);
 
-    let mut sim = Simulation {
-        f_bar: model.f_bar,
-        ..Default::default()
-    };
-    let n = times.len();
-    sim.t.reserve(n);
-    sim.states.reserve(n);
-    sim.signals.reserve(n);
-    sim.signals.bit_speed_estimate.reserve(n);
+    let mut sim = Simulation::with_capacity(times.len(), model.f_bar);
+    let mut acc = SummaryAccumulator::new(times.len(), params.omega_d);
     let omega_d = params.omega_d;
     let result = {
         let sim = &mut sim;
@@ -447,10 +440,9 @@ pub fn simulate_observed_formation(
             &mut |s: &ObservedDrillstring, t, y| {
                 let z = ObservedDrillstring::estimate(y);
                 let x = ObservedDrillstring::model_state(y);
-                record_with(&s.inner, t, &x, s.voltage(&z), sim);
-                sim.signals
-                    .bit_speed_estimate
-                    .push(omega_d + z[zidx::BIT_SPEED]);
+                let v_c = s.voltage(&z);
+                let estimate = omega_d + z[zidx::BIT_SPEED];
+                acc.push(&record_observed(sim, &s.inner, t, &x, v_c, estimate));
             },
         )
     };
@@ -460,7 +452,7 @@ pub fn simulate_observed_formation(
     }
     sim.events = std::mem::take(&mut sys.inner.log);
     sim.frictionless_fallbacks = sys.inner.frictionless_fallbacks;
-    sim.summary = summarise(&model, &sim);
+    sim.summary = acc.finish(&sys.inner.counts);
     Ok(sim)
 }
 

@@ -266,10 +266,7 @@ impl Drillstring {
     /// `accelerations(&self.model, t, y, v_c, self.contact())` for the right-hand side.
     #[inline]
     pub fn contact(&self) -> WallContact {
-        match self.model.options.wall_model {
-            WallModel::Compliant { k_w, c_w, v_eps } => WallContact::Compliant { k_w, c_w, v_eps },
-            _ => self.wall,
-        }
+        rhs_contact(&self.model, self.wall)
     }
 
     /// Motor voltage at (t, y).
@@ -281,18 +278,7 @@ impl Drillstring {
 
     /// Reported contact mode at state `y`.
     pub fn mode(&self, y: &State) -> ContactMode {
-        match self.contact() {
-            WallContact::Free => ContactMode::Free,
-            WallContact::Rolling => ContactMode::Rolling,
-            WallContact::Sliding { .. } => ContactMode::Sliding,
-            WallContact::Compliant { .. } => {
-                if y[idx::X].hypot(y[idx::Y]) > self.model.derived.clearance {
-                    ContactMode::Compliant
-                } else {
-                    ContactMode::Free
-                }
-            }
-        }
+        reported_mode(&self.model, self.contact(), y)
     }
 
     fn set_mode(&mut self, t: f64, to: WallContact) {
@@ -399,6 +385,39 @@ impl Drillstring {
         self.set_mode(t, WallContact::Free);
         Jump::Reset
     }
+}
+
+/// The contact the right-hand side uses under `model` with hybrid wall mode `wall` (a compliant
+/// wall acts through its force law whatever the mode).
+#[inline]
+fn rhs_contact(model: &Model, wall: WallContact) -> WallContact {
+    match model.options.wall_model {
+        WallModel::Compliant { k_w, c_w, v_eps } => WallContact::Compliant { k_w, c_w, v_eps },
+        _ => wall,
+    }
+}
+
+/// The contact mode reported at state `y` for the right-hand side's contact `contact`.
+#[inline]
+fn reported_mode(model: &Model, contact: WallContact, y: &State) -> ContactMode {
+    match contact {
+        WallContact::Free => ContactMode::Free,
+        WallContact::Rolling => ContactMode::Rolling,
+        WallContact::Sliding { .. } => ContactMode::Sliding,
+        WallContact::Compliant { .. } => {
+            if lateral_r(y) > model.derived.clearance {
+                ContactMode::Compliant
+            } else {
+                ContactMode::Free
+            }
+        }
+    }
+}
+
+/// Lateral displacement r = sqrt(X² + Y²) of the internal state, m (as [`to_public`]).
+#[inline]
+fn lateral_r(y: &State) -> f64 {
+    (y[idx::X] * y[idx::X] + y[idx::Y] * y[idx::Y]).sqrt()
 }
 
 fn mode_of(w: WallContact) -> ContactMode {
@@ -619,23 +638,23 @@ pub struct Signals {
 }
 
 impl Signals {
-    /// Reserves room for `n` more samples in every recorded signal (not the observer
-    /// estimate, which only observer runs fill).
-    pub fn reserve(&mut self, n: usize) {
-        for v in [
-            &mut self.wob,
-            &mut self.tob,
-            &mut self.top_torque,
-            &mut self.v_c,
-            &mut self.current,
-            &mut self.bit_speed,
-            &mut self.table_speed,
-            &mut self.lateral_r,
-            &mut self.wall_force,
-        ] {
-            v.reserve(n);
+    /// Empty signals with room for `n` samples (not the observer estimate, which only
+    /// observer runs fill).
+    fn with_capacity(n: usize) -> Self {
+        let v = || Vec::with_capacity(n);
+        Self {
+            wob: v(),
+            tob: v(),
+            top_torque: v(),
+            v_c: v(),
+            current: v(),
+            bit_speed: v(),
+            table_speed: v(),
+            lateral_r: v(),
+            wall_force: v(),
+            contact_mode: Vec::with_capacity(n),
+            bit_speed_estimate: Vec::new(),
         }
-        self.contact_mode.reserve(n);
     }
 }
 
@@ -671,14 +690,25 @@ pub struct Summary {
 }
 
 /// The result of [`simulate`].
+///
+/// While integrating, a run stores per output time only the internal state and the wall mode
+/// (and the controller's own outputs for the observer loop); the public polar states and the
+/// derived signals are computed from them on request ([`Simulation::states`],
+/// [`Simulation::signals`]), with the same expressions the run itself uses, so a caller pays
+/// for what it reads.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Simulation {
     /// Output times reached, s.
     pub t: Vec<f64>,
-    /// States in public order `[r, ṙ, θ, θ̇, φ, φ̇, φ_rt, φ̇_rt, I, x, ẋ]` at `t`.
-    pub states: Vec<[f64; 11]>,
-    /// Derived signals at `t`.
-    pub signals: Signals,
+    /// Internal states ([`State`] order, lateral motion in Cartesian coordinates) at `t`.
+    pub y: Vec<State>,
+    /// Hybrid wall mode at each output time (before any jump at that time).
+    wall: Vec<SampleWall>,
+    /// The model in force from each sample index on (a new entry per formation layer).
+    models: Vec<ModelSpan>,
+    /// Motor voltage and estimated bit speed at `t` for a controller with its own states (the
+    /// observer loop); empty otherwise.
+    observed: Observed,
     /// Event log in time order.
     pub events: Vec<ModelEvent>,
     /// Integrator statistics (zero if the integration failed).
@@ -692,6 +722,129 @@ pub struct Simulation {
     /// `None` if the run reached `t_end`; otherwise why and when it stopped
     /// ([`ModelError::time`]). The outputs and events up to the failure are kept.
     pub failure: Option<ModelError>,
+}
+
+/// The hybrid wall mode of one output sample (the compact form of [`WallContact`]; a
+/// compliant wall's law comes from the model options).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum SampleWall {
+    Free,
+    Rolling,
+    SlidingPositive,
+    SlidingNegative,
+}
+
+impl SampleWall {
+    fn of(w: WallContact) -> Self {
+        match w {
+            WallContact::Rolling => Self::Rolling,
+            WallContact::Sliding { direction } if direction > 0.0 => Self::SlidingPositive,
+            WallContact::Sliding { .. } => Self::SlidingNegative,
+            WallContact::Free | WallContact::Compliant { .. } => Self::Free,
+        }
+    }
+
+    fn contact(self) -> WallContact {
+        match self {
+            Self::Free => WallContact::Free,
+            Self::Rolling => WallContact::Rolling,
+            Self::SlidingPositive => WallContact::Sliding { direction: 1.0 },
+            Self::SlidingNegative => WallContact::Sliding { direction: -1.0 },
+        }
+    }
+}
+
+/// The model (layer properties) in force from sample `from` on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct ModelSpan {
+    from: usize,
+    layer: usize,
+    model: Model,
+}
+
+/// Controller outputs computed outside the model (the observer loop).
+#[derive(Clone, Debug, Default, PartialEq)]
+struct Observed {
+    v_c: Vec<f64>,
+    bit_speed_estimate: Vec<f64>,
+}
+
+impl Simulation {
+    /// An empty simulation with room for `n` output samples.
+    pub(crate) fn with_capacity(n: usize, f_bar: f64) -> Self {
+        Self {
+            t: Vec::with_capacity(n),
+            y: Vec::with_capacity(n),
+            wall: Vec::with_capacity(n),
+            f_bar,
+            ..Default::default()
+        }
+    }
+
+    /// Stores the output sample (t, y) of system `s` (its wall mode and, at a layer change,
+    /// its model).
+    fn record(&mut self, s: &Drillstring, t: f64, y: &State) {
+        if self.models.last().is_none_or(|m| m.layer != s.layer) {
+            self.models.push(ModelSpan {
+                from: self.t.len(),
+                layer: s.layer,
+                model: s.model,
+            });
+        }
+        self.t.push(t);
+        self.y.push(*y);
+        self.wall.push(SampleWall::of(s.wall));
+    }
+
+    /// The states in public order `[r, ṙ, θ, θ̇, φ, φ̇, φ_rt, φ̇_rt, I, x, ẋ]` at `t`
+    /// ([`to_public`] of [`Simulation::y`]).
+    pub fn states(&self) -> Vec<[f64; 11]> {
+        self.y.iter().map(to_public).collect()
+    }
+
+    /// The derived signals at `t`: Eq. 9 WOB, Eq. 11 TOB, top torque, V_c, I, speeds, r, the
+    /// wall force (from the right-hand side in sustained contact) and the contact mode, each
+    /// with the model and wall mode of its sample.
+    pub fn signals(&self) -> Signals {
+        let n = self.t.len();
+        let mut g = Signals::with_capacity(n);
+        for (k, span) in self.models.iter().enumerate() {
+            let to = self.models.get(k + 1).map_or(n, |next| next.from);
+            let m = &span.model;
+            for i in span.from..to {
+                let (t, y) = (self.t[i], &self.y[i]);
+                let contact = rhs_contact(m, self.wall[i].contact());
+                let v_c = match self.observed.v_c.get(i) {
+                    Some(&v) => v,
+                    None => m.options.controller.voltage(&m.params, &m.derived, t, y),
+                };
+                // In free flight the wall force is zero and only the bit forces are needed.
+                let (wob, tob, f_r) = match contact {
+                    WallContact::Free => {
+                        let (wob, tob) = bit_forces(m, y, y[idx::PHI].sin());
+                        (wob, tob, 0.0)
+                    }
+                    contact => {
+                        let f = accelerations(m, t, y, v_c, contact);
+                        (f.wob, f.tob, f.f_r)
+                    }
+                };
+                g.wob.push(wob);
+                g.tob.push(tob);
+                g.top_torque.push(top_torque(m, y));
+                g.v_c.push(v_c);
+                g.current.push(y[idx::CURRENT]);
+                g.bit_speed.push(y[idx::PHI_DOT]);
+                g.table_speed.push(y[idx::PHI_RT_DOT]);
+                g.lateral_r.push(lateral_r(y));
+                g.wall_force.push(f_r);
+                g.contact_mode.push(reported_mode(m, contact, y).code());
+            }
+        }
+        g.bit_speed_estimate
+            .clone_from(&self.observed.bit_speed_estimate);
+        g
+    }
 }
 
 /// Output grid 0, dt, 2dt, … ≤ t_end, with t_end appended when it is not on the grid.
@@ -735,20 +888,13 @@ pub fn simulate_formation(
 ) -> Result<Simulation, ModelError> {
     let mut sys = Drillstring::with_formation(params, opts, formation)?;
     let times = output_times(opts.t_end, opts.output_dt);
-    let mut sim = Simulation {
-        f_bar: sys.model.f_bar,
-        ..Default::default()
-    };
-    let n = times.len();
-    sim.t.reserve(n);
-    sim.states.reserve(n);
-    sim.signals.reserve(n);
-    let mut acc = SummaryAccumulator::new(n, params.omega_d);
+    let mut sim = Simulation::with_capacity(times.len(), sys.model.f_bar);
+    let mut acc = SummaryAccumulator::new(times.len(), params.omega_d);
     let result = {
         let sim = &mut sim;
         run(&mut sys, &times, &mut |s: &Drillstring, t, y| {
-            let sample = record(s, t, y, sim);
-            acc.push(&sample);
+            sim.record(s, t, y);
+            acc.push(&sample(s, t, y));
         })
     };
     match result {
@@ -863,18 +1009,12 @@ pub struct Sample {
 }
 
 /// The summary sample at (t, y) without the full right-hand side: the WOB is Eq. 9 exactly as
-/// `accelerations` computes it (same surface expression, so bitwise equal).
+/// [`Simulation::signals`] computes it (same expressions, so bitwise equal).
+#[inline]
 fn sample(s: &Drillstring, t: f64, y: &State) -> Sample {
     let m = &s.model;
-    let p = &m.params;
     let wob = if m.options.bit_contact {
-        let phi = y[idx::PHI];
-        let surface = if m.n_b_is_one {
-            p.s_0 * phi.sin_cos().0
-        } else {
-            bit::surface(p, phi)
-        };
-        let f = bit::wob(p, y[idx::AX], surface);
+        let f = bit::wob(&m.params, y[idx::AX], wob_surface(m, y));
         if f > 0.0 {
             f
         } else {
@@ -888,95 +1028,44 @@ fn sample(s: &Drillstring, t: f64, y: &State) -> Sample {
         wob,
         bit_speed: y[idx::PHI_DOT],
         table_speed: y[idx::PHI_RT_DOT],
-        top_torque: m.derived.k_t * (y[idx::PHI_RT] - y[idx::PHI]),
-        lateral_r: y[idx::X].hypot(y[idx::Y]),
+        top_torque: top_torque(m, y),
+        lateral_r: lateral_r(y),
         axial: y[idx::AX],
         contact_mode: s.mode(y).code(),
     }
 }
 
-fn record(s: &Drillstring, t: f64, y: &State, sim: &mut Simulation) -> Sample {
-    record_with(s, t, y, s.voltage(t, y), sim)
+/// The formation surface under the bit as [`bit_forces`] computes it from `sin φ`.
+#[inline]
+fn wob_surface(m: &Model, y: &State) -> f64 {
+    let phi = y[idx::PHI];
+    if m.n_b_is_one {
+        m.params.s_0 * phi.sin()
+    } else {
+        bit::surface(&m.params, phi)
+    }
 }
 
-/// Appends the outputs at (t, y) with motor voltage `v_c` to `sim` (shared with wrapper
-/// systems that compute their own V_c) and returns the sample the summary uses.
-pub(crate) fn record_with(
+/// Top torque k_T (φ_rt − φ), N m.
+#[inline]
+fn top_torque(m: &Model, y: &State) -> f64 {
+    m.derived.k_t * (y[idx::PHI_RT] - y[idx::PHI])
+}
+
+/// Stores the output sample (t, y) of the observer loop, with the observer's motor voltage
+/// `v_c` and bit-speed estimate, and returns the sample the summary uses.
+pub(crate) fn record_observed(
+    sim: &mut Simulation,
     s: &Drillstring,
     t: f64,
     y: &State,
     v_c: f64,
-    sim: &mut Simulation,
+    bit_speed_estimate: f64,
 ) -> Sample {
-    let m = &s.model;
-    // In free flight the wall force is zero and only the bit forces are needed: skip the full
-    // right-hand side (the outputs dominate a run with a fine output grid).
-    let (wob, tob, f_r) = match s.contact() {
-        WallContact::Free => {
-            let (wob, tob) = bit_forces(m, y, y[idx::PHI].sin());
-            (wob, tob, 0.0)
-        }
-        contact => {
-            let f = accelerations(m, t, y, v_c, contact);
-            (f.wob, f.tob, f.f_r)
-        }
-    };
-    let pubs = to_public(y);
-    sim.t.push(t);
-    sim.states.push(pubs);
-    let top_torque = m.derived.k_t * (y[idx::PHI_RT] - y[idx::PHI]);
-    let mode = s.mode(y).code();
-    let g = &mut sim.signals;
-    g.wob.push(wob);
-    g.tob.push(tob);
-    g.top_torque.push(top_torque);
-    g.v_c.push(v_c);
-    g.current.push(y[idx::CURRENT]);
-    g.bit_speed.push(y[idx::PHI_DOT]);
-    g.table_speed.push(y[idx::PHI_RT_DOT]);
-    g.lateral_r.push(pubs[0]);
-    g.wall_force.push(f_r);
-    g.contact_mode.push(mode);
-    Sample {
-        t,
-        wob,
-        bit_speed: y[idx::PHI_DOT],
-        table_speed: y[idx::PHI_RT_DOT],
-        top_torque,
-        lateral_r: pubs[0],
-        axial: y[idx::AX],
-        contact_mode: mode,
-    }
-}
-
-/// The [`Summary`] of stored outputs (a wrapper system's run): the same as the streaming
-/// [`SummaryAccumulator`] over `sim`'s samples, with the event counts of `sim.events`.
-pub fn summarise(model: &Model, sim: &Simulation) -> Summary {
-    let g = &sim.signals;
-    let mut acc = SummaryAccumulator::new(sim.t.len(), model.params.omega_d);
-    for (i, &t) in sim.t.iter().enumerate() {
-        acc.push(&Sample {
-            t,
-            wob: g.wob[i],
-            bit_speed: g.bit_speed[i],
-            table_speed: g.table_speed[i],
-            top_torque: g.top_torque[i],
-            lateral_r: g.lateral_r[i],
-            axial: sim.states[i][9],
-            contact_mode: g.contact_mode[i],
-        });
-    }
-    let mut counts = EventCounts::default();
-    for e in &sim.events {
-        match e {
-            ModelEvent::Impact { .. } => counts.impacts += 1,
-            ModelEvent::LiftOff { .. } => counts.lift_offs += 1,
-            ModelEvent::TouchDown { .. } => counts.touch_downs += 1,
-            ModelEvent::ContactMode { .. } => counts.contact_modes += 1,
-            ModelEvent::LayerChange { .. } => counts.layer_changes += 1,
-        }
-    }
-    acc.finish(&counts)
+    sim.record(s, t, y);
+    sim.observed.v_c.push(v_c);
+    sim.observed.bit_speed_estimate.push(bit_speed_estimate);
+    sample(s, t, y)
 }
 
 /// The [`Summary`] computed one sample at a time (O(1) memory). "Second half" means the

@@ -81,7 +81,7 @@ pub fn to_internal(s: &[f64; 11]) -> State {
 /// undefined and reported as 0; θ is `atan2(Y, X)` in (−π, π].
 pub fn to_public(y: &State) -> [f64; 11] {
     let (x, xd, yy, yd) = (y[idx::X], y[idx::X_DOT], y[idx::Y], y[idx::Y_DOT]);
-    let r = x.hypot(yy);
+    let r = (x * x + yy * yy).sqrt();
     let mut s = [0.0; 11];
     s[0] = r;
     if r > 0.0 {
