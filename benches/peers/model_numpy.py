@@ -141,6 +141,10 @@ class Model:
         self.tob_cutting = self.zeta * math.sqrt(max(self.r_h * self.delta_c, 0.0))
         self.friction_lever = self.mu * self.r_h
         self.j_drive = self.j_rt + self.n**2 * self.j_m
+        # Reciprocals the right-hand side multiplies by (as the project's `model::Reciprocals`).
+        self.inv_j, self.inv_m_lat = 1.0 / self.j, 1.0 / self.m_lat
+        self.inv_j_drive, self.inv_l_m = 1.0 / self.j_drive, 1.0 / self.l_m
+        self.inv_m_a = 1.0 / self.m_a
         self.n_k_m = self.n * self.k_m
         self.x0 = self.surface(0.0) + self.f_0 / self.k_c
         self.f_bar = self.k_a * self.x0 + self.f_0
@@ -206,9 +210,9 @@ def rates(m: Model, t: float, y, mode: int = FREE, direction: float = 1.0):
     f_r = 0.0
     f_theta = 0.0
     if mode == FREE:
-        phidd = a_phi / m.j
-        xdd = (a_x + me0 * sphi * phidd) / m.m_lat
-        ydd = (a_y - me0 * cphi * phidd) / m.m_lat
+        phidd = a_phi * m.inv_j
+        xdd = (a_x + me0 * sphi * phidd) * m.inv_m_lat
+        ydd = (a_y - me0 * cphi * phidd) * m.inv_m_lat
     else:
         r = math.hypot(x, yy)
         ct, st = x / r, yy / r
@@ -247,10 +251,10 @@ def rates(m: Model, t: float, y, mode: int = FREE, direction: float = 1.0):
     v_c = m.voltage(t, y)
     dy = [
         xd, xdd, yd, ydd, phid, phidd, phirtd,
-        (-m.k_t * (phirt - phi) - m.c_rt * phirtd + m.n_k_m * cur) / m.j_drive,
-        (v_c - m.r_m * cur - m.n_k_m * phirtd) / m.l_m,
+        (-m.k_t * (phirt - phi) - m.c_rt * phirtd + m.n_k_m * cur) * m.inv_j_drive,
+        (v_c - m.r_m * cur - m.n_k_m * phirtd) * m.inv_l_m,
         axd,
-        (-m.c_a * axd - m.k_a * ax - wob + m.f_bar) / m.m_a,
+        (-m.c_a * axd - m.k_a * ax - wob + m.f_bar) * m.inv_m_a,
     ]
     return dy, wob, tob, float(f_r), float(f_theta)
 

@@ -37,8 +37,8 @@ import model_numpy as mn  # noqa: E402
 (P_E0, P_S0, P_NB, P_KC, P_ALPHA1, P_ALPHA2, P_LEVER, P_TOBCUT, P_K0, P_KTOB, P_KWOB, P_CH,
  P_MLAT, P_J, P_KT, P_CV, P_CRT, P_NKM, P_JDRIVE, P_RM, P_LM, P_CA, P_KA, P_MA, P_FBAR,
  P_OMEGA, P_CLEAR, P_RCOL, P_MUW, P_BETA, P_REST, P_STICKING, P_CHWIN, P_VSTICK,
- P_CHN) = range(35)
-N_PARAMS = 35
+ P_CHN, P_INVJ, P_INVMLAT, P_INVJDRIVE, P_INVLM, P_INVMA) = range(40)
+N_PARAMS = 40
 
 FREE, ROLLING, SLIDING = mn.FREE, mn.ROLLING, mn.SLIDING
 X, XD, Y, YD, PHI, PHID, PHIRT, PHIRTD, CUR, AX, AXD = range(11)
@@ -65,6 +65,8 @@ FAC2 = 10.0  # largest step ratio
 BETA = 0.04  # PI weight of the previous error (Lund stabilisation)
 EXPO1 = 0.2 - BETA * 0.75
 MIN_ERR_OLD = 1e-4
+LN_MIN_ERR_OLD = math.log(MIN_ERR_OLD)
+ERR_OLD_BETA0 = math.exp(BETA * LN_MIN_ERR_OLD)
 UROUND = 2.3e-16
 EVENT_TOL = 1e-12
 EPS = 2.220446049250313e-16
@@ -88,6 +90,8 @@ def params_array(m: mn.Model) -> np.ndarray:
     p[P_OMEGA], p[P_CLEAR], p[P_RCOL], p[P_MUW] = m.omega_d, m.clearance, m.r_collar, m.mu_w
     p[P_BETA], p[P_REST], p[P_STICKING] = m.baumgarte, m.restitution, m.sticking_velocity
     p[P_CHWIN], p[P_VSTICK], p[P_CHN] = m.chatter_window, m.stick_velocity, m.chatter_impacts
+    p[P_INVJ], p[P_INVMLAT], p[P_INVJDRIVE] = m.inv_j, m.inv_m_lat, m.inv_j_drive
+    p[P_INVLM], p[P_INVMA] = m.inv_l_m, m.inv_m_a
     return p
 
 
@@ -146,9 +150,9 @@ def rates(p, ctrl, gains, t, y, mode, direction, dy):
     f_r = 0.0
     f_t = 0.0
     if mode == FREE:
-        phidd = a_phi / p[P_J]
-        xdd = (a_x + me0 * sphi * phidd) / ml
-        ydd = (a_y - me0 * cphi * phidd) / ml
+        phidd = a_phi * p[P_INVJ]
+        xdd = (a_x + me0 * sphi * phidd) * p[P_INVMLAT]
+        ydd = (a_y - me0 * cphi * phidd) * p[P_INVMLAT]
     else:
         r = math.sqrt(x * x + yy * yy)
         ct = x / r
@@ -187,10 +191,10 @@ def rates(p, ctrl, gains, t, y, mode, direction, dy):
     dy[PHI] = phid
     dy[PHID] = phidd
     dy[PHIRT] = phirtd
-    dy[PHIRTD] = (-p[P_KT] * (phirt - phi) - p[P_CRT] * phirtd + p[P_NKM] * cur) / p[P_JDRIVE]
-    dy[CUR] = (v_c - p[P_RM] * cur - p[P_NKM] * phirtd) / p[P_LM]
+    dy[PHIRTD] = (-p[P_KT] * (phirt - phi) - p[P_CRT] * phirtd + p[P_NKM] * cur) * p[P_INVJDRIVE]
+    dy[CUR] = (v_c - p[P_RM] * cur - p[P_NKM] * phirtd) * p[P_INVLM]
     dy[AX] = axd
-    dy[AXD] = (-p[P_CA] * axd - p[P_KA] * ax - wob + p[P_FBAR]) / p[P_MA]
+    dy[AXD] = (-p[P_CA] * axd - p[P_KA] * ax - wob + p[P_FBAR]) * p[P_INVMA]
     return wob, tob, f_r, f_t
 
 
@@ -485,7 +489,7 @@ def simulate(p, ctrl, gains, y0, t_end, rtol, atol, max_step, grid, out, out_mod
     h = hinit(p, ctrl, gains, t, y, k1, mode, direction, rtol, atol, min(max_step, t_end - t),
               k2, yw)
     n_rhs += 1
-    err_old = MIN_ERR_OLD
+    err_old_beta = ERR_OLD_BETA0
     reject = False
     event_values(p, ctrl, gains, t, y, mode, direction, g_prev, dy)
     bit_on = g_prev[0] > 0.0
@@ -531,16 +535,18 @@ def simulate(p, ctrl, gains, y0, t_end, rtol, atol, max_step, grid, out, out_mod
             n_rej += 1
             continue
         if err > 1.0:
-            h = h / min(1.0 / FAC1, err**EXPO1 / SAFETY)
+            h = h / min(1.0 / FAC1, math.exp(EXPO1 * math.log(err)) / SAFETY)
             reject = True
             if n_acc >= 1:
                 n_rej += 1
             continue
 
         # Accepted.
-        fac = err**EXPO1 / err_old**BETA
+        # One log and two exps instead of two pows (as the project's PiController).
+        ln_err = math.log(err)
+        fac = math.exp(EXPO1 * ln_err) / err_old_beta
         fac = max(1.0 / FAC2, min(1.0 / FAC1, fac / SAFETY))
-        err_old = max(err, MIN_ERR_OLD)
+        err_old_beta = math.exp(BETA * max(ln_err, LN_MIN_ERR_OLD))
         h_new = min(h / fac, max_step)
         if reject:
             h_new = min(h_new, h)
@@ -665,7 +671,7 @@ def simulate(p, ctrl, gains, y0, t_end, rtol, atol, max_step, grid, out, out_mod
         n_rhs += 1
         hmax = min(max_step, t_end - t)
         if reset:
-            err_old = MIN_ERR_OLD
+            err_old_beta = ERR_OLD_BETA0
             h = hinit(p, ctrl, gains, t, y, k1, mode, direction, rtol, atol, hmax, k2, yw)
             n_rhs += 1
         else:

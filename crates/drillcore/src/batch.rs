@@ -13,7 +13,8 @@
 //!   (every k-th summary sample), memory O(signals × samples / k) per case.
 //! * A local [`rayon::ThreadPool`] is built per call with the requested number of threads
 //!   (`0`: rayon's default, the available parallelism or `RAYON_NUM_THREADS`), so a batch
-//!   never competes with the global pool of the embedding program.
+//!   never competes with the global pool of the embedding program; one thread or a single
+//!   case runs on the calling thread without a pool.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -252,6 +253,10 @@ pub fn run_batch_series<F>(
 where
     F: Fn(usize) -> Result<Case, ModelError> + Sync,
 {
+    if threads == 1 || n <= 1 {
+        // Nothing to share out: run on the calling thread, without the cost of a pool.
+        return Ok((0..n).map(|i| run_built(|| case(i), series)).collect());
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

@@ -172,7 +172,9 @@ fn elastic_moment_is_the_only_difference_from_the_literal_form() {
     let b = derivative(&p, &lit, 0.0, &s).unwrap();
     let model = Model::new(p, ModelOptions::default()).unwrap();
     let y = to_internal(&s);
-    let k = accelerations(&model, 0.0, &y, 0.0, WallContact::Free).k;
+    let k = accelerations(&model, 0.0, &y, 0.0, WallContact::Free)
+        .forces
+        .k;
     let moment = k * s[0] * p.e_0 * (s[4] - s[2]).sin();
     assert!(((b[5] - a[5]) * model.derived.j - moment).abs() < 1e-9 * moment.abs());
     assert!(moment.abs() > 1.0);
@@ -218,8 +220,8 @@ fn contact_forces_satisfy_eqs_1_to_3_and_the_constraints() {
             model.f_bar,
             v_c,
             &s,
-            f.f_r,
-            f.f_theta,
+            f.forces.f_r,
+            f.forces.f_theta,
         );
         let got = [
             s[1], rdd, s[3], thdd, s[5], f.dy[5], s[7], f.dy[7], f.dy[8], s[10], f.dy[10],
@@ -240,7 +242,10 @@ fn contact_forces_satisfy_eqs_1_to_3_and_the_constraints() {
                 -beta * vs
             );
         } else if let WallContact::Sliding { direction } = wall {
-            assert!((f.f_theta + p.mu_w * direction * f.f_r).abs() < 1e-9 * (1.0 + f.f_r.abs()));
+            assert!(
+                (f.forces.f_theta + p.mu_w * direction * f.forces.f_r).abs()
+                    < 1e-9 * (1.0 + f.forces.f_r.abs())
+            );
         }
     }
 }

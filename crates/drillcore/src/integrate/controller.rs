@@ -17,15 +17,20 @@ pub const EXPO1: f64 = 0.2 - BETA * 0.75;
 pub const MIN_ERR_OLD: f64 = 1e-4;
 
 /// PI step-size controller state.
+///
+/// `dopri5.f` computes `err^EXPO1 / err_old^BETA` with two `pow` calls per step; here
+/// `err_old^BETA` is kept from the previous step and `err^EXPO1`, `err^BETA` come from one
+/// logarithm and two exponentials (equal to the `pow` forms to a few ulp).
 #[derive(Clone, Copy, Debug)]
 pub struct PiController {
-    err_old: f64,
+    /// `max(err_old, MIN_ERR_OLD)^BETA`.
+    err_old_beta: f64,
 }
 
 impl Default for PiController {
     fn default() -> Self {
         Self {
-            err_old: MIN_ERR_OLD,
+            err_old_beta: (BETA * MIN_ERR_OLD.ln()).exp(),
         }
     }
 }
@@ -33,21 +38,22 @@ impl Default for PiController {
 impl PiController {
     /// Forgets the error history (after a jump the old error says nothing about the new state).
     pub fn reset(&mut self) {
-        self.err_old = MIN_ERR_OLD;
+        *self = Self::default();
     }
 
     /// New step size after an accepted step with scaled error `err ≤ 1`.
     pub fn accept(&mut self, h: f64, err: f64) -> f64 {
-        let fac11 = err.powf(EXPO1);
-        let fac = fac11 / self.err_old.powf(BETA);
+        let ln_err = err.ln();
+        let fac11 = (EXPO1 * ln_err).exp();
+        let fac = fac11 / self.err_old_beta;
         let fac = (fac / SAFETY).clamp(1.0 / MAX_FACTOR, 1.0 / MIN_FACTOR);
-        self.err_old = err.max(MIN_ERR_OLD);
+        self.err_old_beta = (BETA * ln_err.max(MIN_ERR_OLD.ln())).exp();
         h / fac
     }
 
     /// New step size after a rejected step with scaled error `err > 1`.
     pub fn reject(&self, h: f64, err: f64) -> f64 {
-        let fac11 = err.powf(EXPO1);
+        let fac11 = (EXPO1 * err.ln()).exp();
         h / (fac11 / SAFETY).min(1.0 / MIN_FACTOR)
     }
 }

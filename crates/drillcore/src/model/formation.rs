@@ -240,6 +240,7 @@ impl Model {
         self.friction_lever =
             bit::friction_lever(&self.params, &self.derived, self.options.tob_model);
         self.n_b_is_one = self.params.n_b == 1.0;
+        self.inv = super::Reciprocals::new(&self.params, &self.derived);
     }
 }
 

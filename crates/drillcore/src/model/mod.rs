@@ -38,7 +38,10 @@ pub use observer::{
     ObserverError, ObserverStart,
 };
 pub use params::{CriticalFrequencies, Derived, Params};
-pub use rhs::{accelerations, collar_kinetic_energy, total_energy, Rates, WallContact};
+pub use rhs::{
+    accelerations, accelerations_into, collar_kinetic_energy, total_energy, Forces, Rates,
+    WallContact,
+};
 pub use simulate::{
     derivative, simulate, simulate_formation, simulate_summary, ContactMode, ModelEvent,
     RunSummary, Signals, Simulation, Summary,
@@ -338,6 +341,36 @@ pub struct Model {
     pub friction_lever: f64,
     /// Whether n_b = 1 (sin(n_b φ) = sin φ is shared).
     pub n_b_is_one: bool,
+    /// Reciprocals of the inertias and of L_m, so the right-hand side multiplies.
+    pub inv: Reciprocals,
+}
+
+/// Reciprocals of the masses, inertias and inductance the right-hand side divides by.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reciprocals {
+    /// 1 / J (Eq. 3), 1/(kg m²).
+    pub j: f64,
+    /// 1 / (m + m_f) (Eqs. 1–2), 1/kg.
+    pub m_lat: f64,
+    /// 1 / (J_rt + n² J_m) (Eq. 4), 1/(kg m²).
+    pub j_drive: f64,
+    /// 1 / L_m (Eq. 5), 1/H.
+    pub l_m: f64,
+    /// 1 / m_a (Eq. 6), 1/kg.
+    pub m_a: f64,
+}
+
+impl Reciprocals {
+    /// The reciprocals for `p` and its Appendix A quantities `d`.
+    pub fn new(p: &Params, d: &Derived) -> Self {
+        Self {
+            j: 1.0 / d.j,
+            m_lat: 1.0 / d.m_lat,
+            j_drive: 1.0 / d.j_drive,
+            l_m: 1.0 / p.l_m,
+            m_a: 1.0 / d.m_a,
+        }
+    }
 }
 
 impl Model {
@@ -354,6 +387,7 @@ impl Model {
             f_bar: derived.k_a * x0 + params.f_0,
             friction_lever: bit::friction_lever(&params, &derived, options.tob_model),
             n_b_is_one: params.n_b == 1.0,
+            inv: Reciprocals::new(&params, &derived),
         })
     }
 

@@ -274,7 +274,9 @@ pub fn measurements(model: &Model, t: f64, x: &State) -> Measurements {
 /// and wall moments of Eq. 3 are not part of it). For comparing the estimate with the truth.
 pub fn reduced_state(model: &Model, t: f64, x: &State) -> ObserverVector {
     let w = model.params.omega_d;
-    let tob = accelerations(model, t, x, 0.0, WallContact::Free).tob;
+    let tob = accelerations(model, t, x, 0.0, WallContact::Free)
+        .forces
+        .tob;
     ObserverVector::new(
         x[idx::PHI] - x[idx::PHI_RT],
         x[idx::PHI_RT] - w * t,

@@ -52,11 +52,9 @@ pub enum WallContact {
     },
 }
 
-/// The time derivative of the internal state and the forces computed on the way.
+/// The forces computed on the way to the time derivative.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Rates {
-    /// d/dt of the internal state.
-    pub dy: State,
+pub struct Forces {
     /// WOB F (Eq. 9), N.
     pub wob: f64,
     /// TOB T (Eq. 11), N m.
@@ -67,6 +65,15 @@ pub struct Rates {
     pub f_theta: f64,
     /// Bending stiffness k(F, T) (A.4) in force, N/m.
     pub k: f64,
+}
+
+/// The time derivative of the internal state and the forces ([`accelerations`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rates {
+    /// d/dt of the internal state.
+    pub dy: State,
+    /// The forces.
+    pub forces: Forces,
 }
 
 /// WOB F (Eq. 9) and TOB T (Eq. 11) at the internal state `y`, given `sin φ` (shared with the
@@ -95,13 +102,32 @@ pub fn bit_forces(model: &Model, y: &State, sin_phi: f64) -> (f64, f64) {
 }
 
 /// The right-hand side of Eqs. 1–6 at time `t`, internal state `y`, motor voltage `v_c` and
-/// wall contact `wall`. Pure, allocation-free; transcendentals: sin/cos φ (sin(n_b φ) shared
-/// when n_b = 1), tanh φ̇ (only on bottom), and square roots.
+/// wall contact `wall`, and the forces on the way. See [`accelerations_into`].
 #[inline]
-pub fn accelerations(model: &Model, _t: f64, y: &State, v_c: f64, wall: WallContact) -> Rates {
+pub fn accelerations(model: &Model, t: f64, y: &State, v_c: f64, wall: WallContact) -> Rates {
+    let mut dy = State::zeros();
+    let forces = accelerations_into(model, t, y, v_c, wall, &mut dy);
+    Rates { dy, forces }
+}
+
+/// The right-hand side of Eqs. 1–6 at time `t`, internal state `y`, motor voltage `v_c` and
+/// wall contact `wall`, written into `dy` (every component); returns the forces. Pure,
+/// allocation-free; transcendentals: sin/cos φ (sin(n_b φ) shared when n_b = 1), tanh φ̇
+/// (only on bottom), and square roots. (Writing into the caller's buffer instead of returning
+/// the state saves the integrator a copy whose wide loads would stall on the scalar stores.)
+#[inline]
+pub fn accelerations_into(
+    model: &Model,
+    _t: f64,
+    y: &State,
+    v_c: f64,
+    wall: WallContact,
+    dy: &mut State,
+) -> Forces {
     let p = &model.params;
     let d = &model.derived;
     let o = &model.options;
+    let inv = &model.inv;
 
     let (x, xd, yy, yd) = (y[idx::X], y[idx::X_DOT], y[idx::Y], y[idx::Y_DOT]);
     let phi = y[idx::PHI];
@@ -131,7 +157,6 @@ pub fn accelerations(model: &Model, _t: f64, y: &State, v_c: f64, wall: WallCont
         a_phi -= k * p.e_0 * (x * sphi - yy * cphi);
     }
 
-    let mut dy = State::zeros();
     let (mut f_r, mut f_theta) = (0.0, 0.0);
     let (xdd, ydd, phidd);
     match wall {
@@ -154,9 +179,9 @@ pub fn accelerations(model: &Model, _t: f64, y: &State, v_c: f64, wall: WallCont
                 }
             }
             // Triangular: φ̈ first, then Ẍ, Ÿ.
-            phidd = a_phi / d.j;
-            xdd = (a_x + me0 * sphi * phidd) / m;
-            ydd = (a_y - me0 * cphi * phidd) / m;
+            phidd = a_phi * inv.j;
+            xdd = (a_x + me0 * sphi * phidd) * inv.m_lat;
+            ydd = (a_y - me0 * cphi * phidd) * inv.m_lat;
         }
         WallContact::Rolling | WallContact::Sliding { .. } => {
             let r = x.hypot(yy);
@@ -213,15 +238,14 @@ pub fn accelerations(model: &Model, _t: f64, y: &State, v_c: f64, wall: WallCont
     dy[idx::PHI_DOT] = phidd;
     // Eq. 4.
     dy[idx::PHI_RT] = phirtd;
-    dy[idx::PHI_RT_DOT] = (-d.k_t * (phirt - phi) - p.c_rt * phirtd + d.n_k_m * cur) / d.j_drive;
+    dy[idx::PHI_RT_DOT] = (-d.k_t * (phirt - phi) - p.c_rt * phirtd + d.n_k_m * cur) * inv.j_drive;
     // Eq. 5.
-    dy[idx::CURRENT] = (v_c - p.r_m * cur - d.n_k_m * phirtd) / p.l_m;
+    dy[idx::CURRENT] = (v_c - p.r_m * cur - d.n_k_m * phirtd) * inv.l_m;
     // Eq. 6 with F̄ of Eq. 8.
     dy[idx::AX] = axd;
-    dy[idx::AX_DOT] = (-p.c_a * axd - d.k_a * ax - wob + model.f_bar) / d.m_a;
+    dy[idx::AX_DOT] = (-p.c_a * axd - d.k_a * ax - wob + model.f_bar) * inv.m_a;
 
-    Rates {
-        dy,
+    Forces {
         wob,
         tob,
         f_r,

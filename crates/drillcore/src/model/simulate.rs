@@ -8,7 +8,7 @@ use crate::integrate::{self, Direction, Jump, Options, Stats, System};
 
 use super::bit;
 use super::formation::{Formation, Interface};
-use super::rhs::{accelerations, bit_forces, WallContact};
+use super::rhs::{accelerations, accelerations_into, bit_forces, WallContact};
 use super::state::{idx, to_internal, to_public, State};
 use super::wall;
 use super::{Model, ModelError, ModelOptions, Params, WallModel};
@@ -359,7 +359,7 @@ impl Drillstring {
                 let w = WallContact::Sliding {
                     direction: -direction,
                 };
-                (accelerations(&self.model, t, y, v_c, w).f_r > 0.0).then_some(w)
+                (accelerations(&self.model, t, y, v_c, w).forces.f_r > 0.0).then_some(w)
             }
             other => other,
         };
@@ -433,7 +433,7 @@ impl System<11> for Drillstring {
     #[inline]
     fn rhs(&self, t: f64, y: &SVector<f64, 11>, dy: &mut SVector<f64, 11>) {
         let v_c = self.voltage(t, y);
-        *dy = accelerations(&self.model, t, y, v_c, self.contact()).dy;
+        accelerations_into(&self.model, t, y, v_c, self.contact(), dy);
     }
 
     fn n_events(&self) -> usize {
@@ -469,12 +469,12 @@ impl System<11> for Drillstring {
         // do not evaluate the controller.
         match self.wall {
             WallContact::Rolling => {
-                let f = accelerations(m, t, y, 0.0, self.wall);
+                let f = accelerations(m, t, y, 0.0, self.wall).forces;
                 g[EV_LEAVE] = f.f_r;
                 g[EV_SLIP] = f.f_theta.abs() - p.mu_w * f.f_r;
             }
             WallContact::Sliding { direction } => {
-                let f = accelerations(m, t, y, 0.0, self.wall);
+                let f = accelerations(m, t, y, 0.0, self.wall).forces;
                 g[EV_LEAVE] = f.f_r;
                 let slip = direction * wall::slip_velocity(m, y);
                 let stick = m.options.contact.stick_velocity;
@@ -585,7 +585,7 @@ impl System<11> for Drillstring {
             EV_REVERSE => self.slip_reversed(t, y),
             EV_SLIP => {
                 let v_c = self.voltage(t, y);
-                let f = accelerations(&self.model, t, y, v_c, WallContact::Rolling);
+                let f = accelerations(&self.model, t, y, v_c, WallContact::Rolling).forces;
                 let direction = if f.f_theta != 0.0 {
                     -f.f_theta.signum()
                 } else {
@@ -825,7 +825,7 @@ impl Simulation {
                         (wob, tob, 0.0)
                     }
                     contact => {
-                        let f = accelerations(m, t, y, v_c, contact);
+                        let f = accelerations(m, t, y, v_c, contact).forces;
                         (f.wob, f.tob, f.f_r)
                     }
                 };

@@ -323,15 +323,15 @@ pub fn choose_contact(
             direction: vs.signum(),
         };
         let f = accelerations(model, t, y, v_c, w);
-        return (f.f_r > 0.0).then_some(w);
+        return (f.forces.f_r > 0.0).then_some(w);
     }
     let roll = accelerations(model, t, y, v_c, WallContact::Rolling);
-    if roll.f_r > 0.0 && roll.f_theta.abs() < mu * roll.f_r {
+    if roll.forces.f_r > 0.0 && roll.forces.f_theta.abs() < mu * roll.forces.f_r {
         return Some(WallContact::Rolling);
     }
     // The rolling friction would be exceeded: slip starts opposite to the needed F_θ.
-    let dir = if roll.f_theta != 0.0 {
-        -roll.f_theta.signum()
+    let dir = if roll.forces.f_theta != 0.0 {
+        -roll.forces.f_theta.signum()
     } else if vs != 0.0 {
         vs.signum()
     } else {
@@ -340,7 +340,7 @@ pub fn choose_contact(
     for direction in [dir, -dir] {
         let w = WallContact::Sliding { direction };
         let f = accelerations(model, t, y, v_c, w);
-        if f.f_r > 0.0 {
+        if f.forces.f_r > 0.0 {
             return Some(w);
         }
     }
