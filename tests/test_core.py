@@ -139,6 +139,26 @@ def test_a_result_round_trips_through_parquet(tmp_path, paper_runs):
         assert back.timeseries.attrs["units"]["wob"] == "N"
 
 
+def test_states_and_signals_are_derived_once_on_first_access():
+    cfg = ds.Config.paper("open_loop")
+    cfg = dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, t_end=5.0))
+    raw = _drillcore.simulate(cfg.to_core_dict())
+    outputs = raw["outputs"]
+    assert len(outputs) == len(raw["t"])
+    # The handle derives the same arrays every time it is asked.
+    np.testing.assert_array_equal(outputs.states(), outputs.states())
+    assert outputs.states().shape == (len(raw["t"]), 11)
+    res = ds.Result.from_core(cfg, raw)
+    assert res.states is res.states and res.signals is res.signals and res.events is res.events
+    # The summary the run streamed is the one of the derived signals.
+    off_bottom = np.mean(res["wob"] == 0.0)
+    assert res.summary["off_bottom_fraction"] == off_bottom > 0.0
+    assert res.summary["peak_bit_speed"] == res["bit_speed"].max()
+    assert res.summary["peak_lateral"] == res["r"].max() == res["lateral_r"].max()
+    half = len(res.t) // 2
+    assert res.summary["mean_wob_last_half"] == pytest.approx(res["wob"][half:].mean(), rel=1e-12)
+
+
 def test_lift_offs_and_touch_downs_alternate_in_the_event_log(paper_runs):
     ev = paper_runs["open_loop"].events
     bit = ev[ev.kind.isin(["lift_off", "touch_down"])]
