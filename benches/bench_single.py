@@ -66,7 +66,9 @@ def _project_entries() -> tuple[dict, str]:
     what the Python wrapping costs. While the API does not exist only the binding is used, as
     ``"project"``. ``"project (summary only)"`` is one case of the batch engine
     (``_drillcore.simulate_batch``, one thread): the same integration and summary on the
-    output grid, but no time series stored or returned.
+    output grid, but no time series stored or returned. A ``Result`` derives its states and
+    signals on first access, so ``"project (all outputs read)"`` also reads ``states``,
+    ``signals`` and ``events``: the cost of every time series in numpy.
     """
     try:
         import drillstring
@@ -87,6 +89,13 @@ def _project_entries() -> tuple[dict, str]:
     entries = {}
     try:
         entries["project"] = drillstring.simulate
+
+        def all_outputs(c):
+            res = drillstring.simulate(c)
+            res.states, res.signals, res.events  # noqa: B018 (derived on access)
+            return res
+
+        entries["project (all outputs read)"] = all_outputs
         entries["project (binding)"] = binding
         why = f"drillstring.simulate and drillstring._drillcore.simulate from {where}"
     except AttributeError:
