@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.metadata
 import math
+import pickle
 
 import drillstring as ds
 import hypothesis.strategies as st
@@ -157,6 +158,12 @@ def test_states_and_signals_are_derived_once_on_first_access():
     assert res.summary["peak_lateral"] == res["r"].max() == res["lateral_r"].max()
     half = len(res.t) // 2
     assert res.summary["mean_wob_last_half"] == pytest.approx(res["wob"][half:].mean(), rel=1e-12)
+    # A result pickles (to another process) with everything derived.
+    fresh = ds.Result.from_core(cfg, _drillcore.simulate(cfg.to_core_dict()))
+    back = pickle.loads(pickle.dumps(fresh))
+    np.testing.assert_array_equal(back.states, res.states)
+    np.testing.assert_array_equal(back.signals["tob"], res.signals["tob"])
+    assert back.events.equals(res.events) and back.summary == res.summary
 
 
 def test_lift_offs_and_touch_downs_alternate_in_the_event_log(paper_runs):

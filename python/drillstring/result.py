@@ -126,6 +126,22 @@ class Result:
             failure=None if raw["failure"] is None else dict(raw["failure"]),
         )
 
+    def __getstate__(self) -> dict[str, Any]:
+        # Pickling (e.g. to another process) derives everything: the core's handle stays here.
+        return {
+            "config": self.config,
+            "t": self.t,
+            "states": self.states,
+            "signals": self.signals,
+            "events": self.events,
+            "stats": self.stats,
+            "summary": self.summary,
+            "failure": self.failure,
+        }
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(**state)
+
     def _get(self, name: str) -> Any:
         value = self._lazy[name]
         if callable(value):
