@@ -34,7 +34,21 @@ pub fn wob(p: &Params, x: f64, s: f64) -> f64 {
 /// Speed factor f(φ̇) = tanh φ̇ + α_1 φ̇ / (1 + α_2 φ̇²), Eq. 14 (φ̇ in rad/s).
 #[inline]
 pub fn speed_factor(p: &Params, phi_dot: f64) -> f64 {
-    phi_dot.tanh() + p.alpha_1 * phi_dot / (1.0 + p.alpha_2 * phi_dot * phi_dot)
+    tanh(phi_dot) + p.alpha_1 * phi_dot / (1.0 + p.alpha_2 * phi_dot * phi_dot)
+}
+
+/// tanh x, for |x| ≥ 1 as 1 − 2/(e^{2|x|} + 1) with the sign of x (one `exp`; libm's `tanh`
+/// costs an `expm1` and is, at the drilling speeds of Table 1, a fifth of a run), else libm's
+/// `tanh`. Within 2 ulp of libm's `tanh` everywhere (no cancellation for |x| ≥ 1, where the
+/// result is ≥ 0.76); ±1 beyond |x| ≈ 19, NaN for NaN.
+#[inline]
+pub fn tanh(x: f64) -> f64 {
+    let a = x.abs();
+    if a >= 1.0 {
+        (1.0 - 2.0 / ((2.0 * a).exp() + 1.0)).copysign(x)
+    } else {
+        x.tanh()
+    }
 }
 
 /// The friction lever of Eq. 11 under `model`: μ r_h (radius-scaled) or μ (literal).
@@ -64,6 +78,27 @@ mod tests {
         assert!((t - 7.8e3).abs() < 0.1e3, "{t}");
         let t = tob(&p, &d, TobModel::Literal, p.f_0, p.omega_d);
         assert!((t - 35.4e3).abs() < 0.5e3, "{t}");
+    }
+
+    #[test]
+    fn tanh_is_within_two_ulp_of_libm() {
+        let ulp = |v: f64| f64::from_bits(v.abs().to_bits() + 1) - v.abs();
+        let mut worst: f64 = 0.0;
+        for k in 0..=200_000 {
+            // 0 … 40 in steps of 2e-4, both signs, and the boundary at 1 from both sides.
+            let x = f64::from(k) * 2e-4;
+            for x in [x, -x, 1.0 - f64::EPSILON, 1.0 + f64::EPSILON] {
+                let want = x.tanh();
+                let got = tanh(x);
+                worst = worst.max((got - want).abs() / ulp(want).max(f64::MIN_POSITIVE));
+                assert_eq!(got.signum(), want.signum(), "{x}");
+            }
+        }
+        assert!(worst <= 2.0, "{worst} ulp");
+        assert_eq!(tanh(30.0), 1.0);
+        assert_eq!(tanh(-800.0), -1.0);
+        assert!(tanh(f64::NAN).is_nan());
+        assert_eq!(tanh(0.0), 0.0);
     }
 
     #[test]
