@@ -17,7 +17,7 @@ pub enum TobModel {
 /// Formation surface elevation s = s_0 sin(n_b φ), Eq. 10, m.
 #[inline]
 pub fn surface(p: &Params, phi: f64) -> f64 {
-    p.s_0 * (p.n_b * phi).sin()
+    p.s_0 * libm::sin(p.n_b * phi)
 }
 
 /// WOB of Eq. 9: k_c (x − s) when x ≥ s, else 0 (bit off bottom), N.

@@ -138,7 +138,7 @@ pub fn accelerations_into(
     let ax = y[idx::AX];
     let axd = y[idx::AX_DOT];
 
-    let (sphi, cphi) = phi.sin_cos();
+    let (sphi, cphi) = libm::sincos(phi);
 
     let (wob, tob) = bit_forces(model, y, sphi);
     let k = d.bending_stiffness(wob, tob);
@@ -258,7 +258,7 @@ pub fn accelerations_into(
 /// This is the energy the wall impact map must not increase.
 pub fn collar_kinetic_energy(model: &Model, y: &State) -> f64 {
     let e0 = model.params.e_0;
-    let (s, c) = y[idx::PHI].sin_cos();
+    let (s, c) = libm::sincos(y[idx::PHI]);
     let w = y[idx::PHI_DOT];
     let gx = y[idx::X_DOT] - e0 * w * s;
     let gy = y[idx::Y_DOT] + e0 * w * c;

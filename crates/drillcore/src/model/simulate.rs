@@ -554,7 +554,8 @@ impl System<11> for Drillstring {
             EV_BIT => {
                 let p = &self.model.params;
                 let phi = y[idx::PHI];
-                let gdot = y[idx::AX_DOT] - p.s_0 * p.n_b * (p.n_b * phi).cos() * y[idx::PHI_DOT];
+                let gdot =
+                    y[idx::AX_DOT] - p.s_0 * p.n_b * libm::cos(p.n_b * phi) * y[idx::PHI_DOT];
                 let on = if gdot != 0.0 {
                     gdot > 0.0
                 } else {
@@ -821,7 +822,7 @@ impl Simulation {
                 // In free flight the wall force is zero and only the bit forces are needed.
                 let (wob, tob, f_r) = match contact {
                     WallContact::Free => {
-                        let (wob, tob) = bit_forces(m, y, y[idx::PHI].sin());
+                        let (wob, tob) = bit_forces(m, y, libm::sin(y[idx::PHI]));
                         (wob, tob, 0.0)
                     }
                     contact => {
@@ -1040,7 +1041,7 @@ fn sample(s: &Drillstring, t: f64, y: &State) -> Sample {
 fn wob_surface(m: &Model, y: &State) -> f64 {
     let phi = y[idx::PHI];
     if m.n_b_is_one {
-        m.params.s_0 * phi.sin()
+        m.params.s_0 * libm::sin(phi)
     } else {
         bit::surface(&m.params, phi)
     }

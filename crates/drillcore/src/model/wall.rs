@@ -37,7 +37,7 @@ fn polar(y: &State) -> Polar {
     let r = x.hypot(yy);
     let (ct, st) = if r > 0.0 { (x / r, yy / r) } else { (1.0, 0.0) };
     let (xd, yd) = (y[idx::X_DOT], y[idx::Y_DOT]);
-    let (sphi, cphi) = y[idx::PHI].sin_cos();
+    let (sphi, cphi) = libm::sincos(y[idx::PHI]);
     Polar {
         ct,
         st,
