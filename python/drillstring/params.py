@@ -269,7 +269,7 @@ class Params:
     mu_w: float = _p(0.3, "mu_w", "", "collar/wall friction coefficient", _NONNEGATIVE)
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
+        for f in _PARAMS_FIELDS:
             value = getattr(self, f.name)
             object.__setattr__(self, f.name, _check_field(f, value))
         self._check_relations()
@@ -304,7 +304,7 @@ class Params:
                 field="derived",
                 allowed="finite derived quantities",
             ) from None
-        for f in dataclasses.fields(derived):
+        for f in dataclasses.fields(Derived):
             value = getattr(derived, f.name)
             if not math.isfinite(value):
                 raise ConfigError(
@@ -326,7 +326,10 @@ class Params:
 
     def to_dict(self) -> dict[str, float]:
         """The fields as a plain ``{name: float}`` dict, in declaration order."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        return {f.name: getattr(self, f.name) for f in _PARAMS_FIELDS}
+
+
+_PARAMS_FIELDS = dataclasses.fields(Params)
 
 
 def _range_error(name: str, value: object, allowed: str, hint: str | None = None) -> ConfigError:
@@ -356,7 +359,10 @@ def check_real(
     unit-slip ``hint`` appended where it has one.
     """
     # numpy integer and floating scalars are numbers.Real; booleans are not accepted as numbers.
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+    # (Plain floats, the common case, skip the slow abstract-class checks.)
+    if type(value) is not float and (
+        isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real)
+    ):
         raise ConfigTypeError(
             f"{name} must be a real number in {unit or 'dimensionless units'},"
             f" got {type(value).__name__} {value!r}",
@@ -365,11 +371,10 @@ def check_real(
             allowed="a real number",
         )
     v = float(value)
-    text = allowed.text(unit)
     if not math.isfinite(v):
-        raise _range_error(name, v, f"a finite number, {text}")
+        raise _range_error(name, v, f"a finite number, {allowed.text(unit)}")
     if not allowed.contains(v):
-        raise _range_error(name, v, text, hint(v) if hint else None)
+        raise _range_error(name, v, allowed.text(unit), hint(v) if hint else None)
     return v
 
 
