@@ -2,7 +2,7 @@
 //! pool, results in input order.
 //!
 //! * Each case is a `(Params, ModelOptions, Formation)`; it runs with
-//!   [`simulate_summary`], so no time series or event log is kept (memory per case is O(1);
+//!   [`simulate_summary`](crate::model::simulate_summary), so no time series or event log is kept (memory per case is O(1);
 //!   the result vector is the only O(n) allocation).
 //! * One case failing — an invalid configuration, an integration failure (step-size
 //!   underflow, step budget, event storm, non-finite state) or even a panic — is recorded in

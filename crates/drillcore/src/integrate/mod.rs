@@ -7,7 +7,7 @@
 //! * [`controller`]: PI step-size control and Hairer's initial step;
 //! * [`dopri5`]: one adaptive step (FSAL, error estimate, stiffness detection);
 //! * [`events`]: sign-change detection with interior sampling and root refinement;
-//! * [`solve`]: the driver loop (outputs, events, jumps, restarts) and its [`Options`].
+//! * [`solve`](mod@solve): the driver loop (outputs, events, jumps, restarts) and its [`Options`].
 //!
 //! Limits, stated plainly: events are detected by sign changes at the step ends and at
 //! `Options::event_samples` interior points of each step; an even number of crossings between

@@ -12,7 +12,7 @@
 //! * [`observer`]: Eq. 21 on the estimate of a surface-measurement observer, in the loop;
 //! * [`rhs`]: the equations of motion (Eqs. 1–6) as a pure function [`accelerations`];
 //! * [`wall`]: the impact map (Eqs. 15–17) and sustained-contact mode selection;
-//! * [`simulate`]: the hybrid system (events, jumps), outputs, event log and summary.
+//! * [`simulate`](mod@simulate): the hybrid system (events, jumps), outputs, event log and summary.
 //!
 //! Every modelling decision and reading of the paper is recorded in `docs/model.md`.
 

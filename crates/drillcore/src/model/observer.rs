@@ -18,7 +18,7 @@
 //! (table angle and speed deviations, motor current, top torque). The observer and the law are
 //!
 //! ```text
-//! ẑ' = A ẑ + B u + w + L (y − C ẑ),     u = V_c − K_m n ω_d = −K · ẑ[:5],
+//! ẑ' = A ẑ + B u + w + L (y − C ẑ),     u = V_c − K_m n ω_d = −K · ẑ\[:5\],
 //! V_c = K_m n ω_d − K_1 ẑ_1 − K_2 ẑ_2 − K_3 ẑ_3 − K_4 ẑ_4 − K_5 ẑ_5
 //! ```
 //!
@@ -244,7 +244,7 @@ impl ObserverController {
         Ok(())
     }
 
-    /// Controller input u = V_c − K_m n ω_d = −K · ẑ[:5].
+    /// Controller input u = V_c − K_m n ω_d = −K · ẑ\[:5\].
     #[inline]
     pub fn input(&self, z: &ObserverVector) -> f64 {
         -(0..5).map(|i| self.k[i] * z[i]).sum::<f64>()
@@ -328,7 +328,7 @@ impl ObservedDrillstring {
         y.fixed_rows::<N_OBS>(N_MODEL).into_owned()
     }
 
-    /// Motor voltage V_c = K_m n ω_d − K · ẑ[:5], V.
+    /// Motor voltage V_c = K_m n ω_d − K · ẑ\[:5\], V.
     #[inline]
     pub fn voltage(&self, z: &ObserverVector) -> f64 {
         self.open_loop_voltage + self.observer.input(z)
@@ -396,8 +396,8 @@ impl System<N_OBSERVED> for ObservedDrillstring {
 
 /// Runs the model under the observer-based controller.
 ///
-/// Like [`super::simulate`] (same validation, initial state, outputs and failure reporting),
-/// with the motor voltage V_c = K_m n ω_d − K · ẑ[:5] from the observer instead of
+/// Like [`super::simulate()`] (same validation, initial state, outputs and failure reporting),
+/// with the motor voltage V_c = K_m n ω_d − K · ẑ\[:5\] from the observer instead of
 /// `opts.controller` (which is ignored). `Signals::v_c` is the applied voltage and
 /// `Signals::bit_speed_estimate` the estimated bit speed ω_d + ẑ_4.
 pub fn simulate_observed(
