@@ -6,7 +6,9 @@ The study is ``examples/study_formation.toml`` (closed loop, k_c, s_0, mu, zeta 
 grid 0.01 s) with ``--cases`` cases (default 10,000) and ``--chunk-size`` (default 500). The
 Dask figure excludes the cluster start-up (reported separately). Beside them, for scale, a
 Python loop calling ``_drillcore.simulate`` once per case (1 thread, full time series returned)
-on the first ``--loop-cases`` cases.
+on the first ``--loop-cases`` cases, and the batch engine alone (``_drillcore.simulate_batch``
+on inputs drawn beforehand, one call for all cases) at 1 and 2 threads: the study's scaling
+from 1 to 2 threads is the engine's diluted by its serial Python part (draws, Parquet).
 
     python benches/bench_study_throughput.py
     python benches/bench_study_throughput.py --cases 2000 --json t.json
@@ -24,6 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 from drillstring import _drillcore
 from drillstring.study import load_study, load_study_spec, run_study
@@ -46,6 +49,15 @@ def python_loop(study, n: int) -> float:
         for key in study.distributions:
             case[key] = float(inputs[key][j])
         _drillcore.simulate(case)
+    return time.perf_counter() - t0
+
+
+def engine_only(study, n: int, threads: int) -> float:
+    inputs = study.inputs(range(n))
+    core = study.base.to_core_dict()
+    overrides = {key: np.asarray(inputs[key], dtype=float) for key in study.distributions}
+    t0 = time.perf_counter()
+    _drillcore.simulate_batch(core, overrides, threads)
     return time.perf_counter() - t0
 
 
@@ -88,6 +100,11 @@ def main() -> None:
             pd.testing.assert_frame_equal(reference, load_study(tmp / "dask"), check_exact=True)
         wall = python_loop(study, args.loop_cases)
         rows.append(("Python loop over _drillcore.simulate, 1 thread", args.loop_cases, wall))
+        for threads in (1, 2):
+            wall = engine_only(study, args.cases, threads)
+            label = f"engine alone (simulate_batch), {threads} thread{'s' * (threads > 1)}"
+            rows.append((label, args.cases, wall))
+            print(f"  {label}: {wall:.1f} s", file=sys.stderr)
 
     print(
         f"{args.cases:,}-case study of {EXAMPLE.name} (30 s closed loop, dt 0.01 s, k_c, s_0,"
