@@ -529,15 +529,25 @@ def loads(text: str) -> Config:
     return Config.from_dict(data)
 
 
-def load(path: str | Path) -> Config:
-    """Read a configuration from a TOML file."""
-    path = Path(path)
+def read_toml(path: Path, what: str) -> dict[str, Any]:
+    """The table of the TOML file ``path``; an unreadable file or invalid TOML is a
+    :class:`ConfigError` naming the file (``what`` says what it should hold)."""
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ConfigError(f"cannot read configuration {str(path)!r}: {exc.strerror}") from None
+        raise ConfigError(f"cannot read {what} {str(path)!r}: {exc.strerror}") from None
     try:
-        return loads(text)
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+
+
+def load(path: str | Path) -> Config:
+    """Read a configuration from a TOML file."""
+    path = Path(path)
+    data = read_toml(path, "configuration")
+    try:
+        return Config.from_dict(data)
     except ConfigError as exc:
         raise type(exc)(
             f"{path}: {exc}", field=exc.field, value=exc.value, allowed=exc.allowed

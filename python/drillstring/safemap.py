@@ -23,7 +23,6 @@ Each controller's sweep is one :class:`~drillstring.study.Study` written to
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,7 +31,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .config import CONTROLLER_KINDS, Config, ControllerConfig
+from .config import CONTROLLER_KINDS, Config, ControllerConfig, read_toml
 from .errors import ConfigError
 from .formation import Distribution, RandomLayers
 from .study import (
@@ -181,13 +180,7 @@ class SafeMap:
 def load_map_spec(path: str | Path) -> SafeMap:
     """Read a safe-map specification from a TOML file."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"cannot read map {str(path)!r}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    return SafeMap.from_dict(data, root=path.parent)
+    return SafeMap.from_dict(read_toml(path, "map"), root=path.parent)
 
 
 def run_map(

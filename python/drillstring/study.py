@@ -68,7 +68,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from .config import Config, preset
+from .config import Config, preset, read_toml
 from .config import _check_int as _int
 from .errors import ConfigError, ConfigTypeError
 from .formation import Distribution, RandomLayers, case_rng, distribution_from_dict
@@ -405,13 +405,7 @@ def base_config(table: Mapping[str, Any], root: Path | None = None) -> Config:
 def load_study_spec(path: str | Path) -> Study:
     """Read a study specification from a TOML file."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"cannot read study {str(path)!r}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    return Study.from_dict(data, root=path.parent)
+    return Study.from_dict(read_toml(path, "study"), root=path.parent)
 
 
 def _reject(table: object, allowed: Sequence[str], where: str) -> None:
