@@ -30,7 +30,7 @@
 //! (Python); the core only needs deterministic layers.
 
 use super::params::{Derived, Params};
-use super::{bit, Model, ModelError};
+use super::{Model, ModelError};
 
 /// The rock/bit properties of one layer and its thickness.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -236,11 +236,8 @@ impl Model {
     /// the TOB, the friction lever). F̄ is left unchanged (the applied hook load stays).
     pub fn set_layer(&mut self, layer: &Layer) {
         layer.apply_to(&mut self.params);
-        self.derived = Derived::new(&self.params);
-        self.friction_lever =
-            bit::friction_lever(&self.params, &self.derived, self.options.tob_model);
-        self.n_b_is_one = self.params.n_b == 1.0;
-        self.inv = super::Reciprocals::new(&self.params, &self.derived);
+        let derived = Derived::new(&self.params);
+        *self = Self::with_derived(self.params, derived, self.options, self.f_bar);
     }
 }
 

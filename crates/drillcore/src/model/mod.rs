@@ -380,15 +380,27 @@ impl Model {
         options.validate(&params)?;
         let derived = Derived::new(&params);
         let x0 = bit::surface(&params, options.initial.phi) + params.f_0 / params.k_c;
-        Ok(Self {
+        let f_bar = derived.k_a * x0 + params.f_0;
+        Ok(Self::with_derived(params, derived, options, f_bar))
+    }
+
+    /// The model of `params` with its Appendix A quantities `derived`, `options` and F̄; the
+    /// constants the right-hand side reads are computed here (also after a layer change).
+    pub(crate) fn with_derived(
+        params: Params,
+        derived: Derived,
+        options: ModelOptions,
+        f_bar: f64,
+    ) -> Self {
+        Self {
             params,
             derived,
             options,
-            f_bar: derived.k_a * x0 + params.f_0,
+            f_bar,
             friction_lever: bit::friction_lever(&params, &derived, options.tob_model),
             n_b_is_one: params.n_b == 1.0,
             inv: Reciprocals::new(&params, &derived),
-        })
+        }
     }
 
     /// The initial internal state (MODEL-NOTES): φ̇ = φ̇_rt = ω_d, φ − φ_rt = −c_v ω_d / k_T,
