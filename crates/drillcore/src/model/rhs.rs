@@ -76,22 +76,35 @@ pub struct Rates {
     pub forces: Forces,
 }
 
-/// WOB F (Eq. 9) and TOB T (Eq. 11) at the internal state `y`, given `sin φ` (shared with the
-/// caller's `sin_cos` when n_b = 1). Zero off bottom or with `bit_contact` off.
+/// WOB F (Eq. 9) at the internal state `y`; `sin_phi` gives sin φ, asked for only when
+/// n_b = 1 (then s = s_0 sin φ, shared with the caller's `sin_cos`). Zero off bottom or with
+/// `bit_contact` off. The right-hand side, the run summary and the derived signals all take
+/// the WOB from here, so they agree bitwise.
 #[inline]
-pub fn bit_forces(model: &Model, y: &State, sin_phi: f64) -> (f64, f64) {
+pub fn wob_at(model: &Model, y: &State, sin_phi: impl FnOnce() -> f64) -> f64 {
     let p = &model.params;
     if !model.options.bit_contact {
-        return (0.0, 0.0);
+        return 0.0;
     }
     let s = if model.n_b_is_one {
-        p.s_0 * sin_phi
+        p.s_0 * sin_phi()
     } else {
         bit::surface(p, y[idx::PHI])
     };
     let f = bit::wob(p, y[idx::AX], s);
     if f > 0.0 {
-        let speed = bit::speed_factor(p, y[idx::PHI_DOT]);
+        f
+    } else {
+        0.0
+    }
+}
+
+/// WOB F (Eq. 9, [`wob_at`]) and TOB T (Eq. 11) at the internal state `y`, given `sin φ`.
+#[inline]
+pub fn bit_forces(model: &Model, y: &State, sin_phi: f64) -> (f64, f64) {
+    let f = wob_at(model, y, || sin_phi);
+    if f > 0.0 {
+        let speed = bit::speed_factor(&model.params, y[idx::PHI_DOT]);
         (
             f,
             f * (model.friction_lever * speed + model.derived.tob_cutting),

@@ -8,7 +8,7 @@ use crate::integrate::{self, Direction, Jump, Options, Stats, System};
 
 use super::bit;
 use super::formation::{Formation, Interface};
-use super::rhs::{accelerations, accelerations_into, bit_forces, WallContact};
+use super::rhs::{accelerations, accelerations_into, bit_forces, wob_at, WallContact};
 use super::state::{idx, to_internal, to_public, State};
 use super::wall;
 use super::{Model, ModelError, ModelOptions, Params, WallModel};
@@ -1014,16 +1014,7 @@ pub struct Sample {
 #[inline]
 fn sample(s: &Drillstring, t: f64, y: &State) -> Sample {
     let m = &s.model;
-    let wob = if m.options.bit_contact {
-        let f = bit::wob(&m.params, y[idx::AX], wob_surface(m, y));
-        if f > 0.0 {
-            f
-        } else {
-            0.0
-        }
-    } else {
-        0.0
-    };
+    let wob = wob_at(m, y, || libm::sin(y[idx::PHI]));
     Sample {
         t,
         wob,
@@ -1033,17 +1024,6 @@ fn sample(s: &Drillstring, t: f64, y: &State) -> Sample {
         lateral_r: lateral_r(y),
         axial: y[idx::AX],
         contact_mode: s.mode(y).code(),
-    }
-}
-
-/// The formation surface under the bit as [`bit_forces`] computes it from `sin φ`.
-#[inline]
-fn wob_surface(m: &Model, y: &State) -> f64 {
-    let phi = y[idx::PHI];
-    if m.n_b_is_one {
-        m.params.s_0 * libm::sin(phi)
-    } else {
-        bit::surface(&m.params, phi)
     }
 }
 
