@@ -31,15 +31,16 @@ layer, top first; the last layer is infinitely thick).
 from __future__ import annotations
 
 import math
-import zlib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, ClassVar
 
 import numpy as np
 from scipy import special
 
 from .errors import ConfigError, ConfigTypeError
+from .streams import case_draws, case_rng
 
 __all__ = [
     "DISTRIBUTION_KINDS",
@@ -56,12 +57,6 @@ __all__ = [
 
 #: Per-layer formation properties (the Rust layered formation's fields, Params names).
 LAYER_PROPERTIES = ("k_c", "s_0", "mu", "zeta", "n_b", "c_1", "c_2")
-
-
-def case_rng(seed: int, case: int, name: str) -> np.random.Generator:
-    """The generator of quantity ``name`` in case ``case`` of a study seeded with ``seed``."""
-    tag = zlib.crc32(name.encode("utf-8"))
-    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(case, tag))))
 
 
 def _real(where: str, value: object) -> float:
@@ -193,7 +188,7 @@ class TruncatedNormal(Distribution):
                 object.__setattr__(self, p, _real(self._where(p), v))
         _require(self.std > 0.0, self._where("std"), self.std, "> 0")
         _require(self.high > self.low, self._where("high"), self.high, f"> low = {self.low:g}")
-        a, b = self._cdf_bounds()
+        a, b = self._cdf_bounds
         _require(
             b > a,
             self._where("low"),
@@ -201,13 +196,15 @@ class TruncatedNormal(Distribution):
             "a range [low, high] carrying probability under N(mean, std^2)",
         )
 
+    @cached_property
     def _cdf_bounds(self) -> tuple[float, float]:
+        """Phi((low - mean) / std), Phi((high - mean) / std), computed once."""
         a = float(special.ndtr((self.low - self.mean) / self.std))
         b = float(special.ndtr((self.high - self.mean) / self.std))
         return a, b
 
     def draw(self, rng: np.random.Generator) -> float:
-        a, b = self._cdf_bounds()
+        a, b = self._cdf_bounds
         z = float(special.ndtri(a + (b - a) * float(rng.random())))
         return min(max(self.mean + self.std * z, self.low), self.high)
 
@@ -337,11 +334,22 @@ class RandomLayers:
         infinite; <property>: (n_layers,)}`` -- the core's ``formation.<field>`` sequences.
         Thicknesses and each property have their own stream (:func:`case_rng` with names
         ``formation.thickness``, ``formation.<property>``)."""
+        return {k: v[0] for k, v in self.draw_cases(seed, [case]).items()}
+
+    def draw_cases(self, seed: int, cases: Sequence[int] | np.ndarray) -> dict[str, np.ndarray]:
+        """:meth:`draw` for many cases: each entry an array ``(len(cases), n_layers)``."""
         n = int(self.n_layers)
-        rng = case_rng(seed, case, "formation.thickness")
-        thickness = [self.thickness.draw(rng) for _ in range(n - 1)]
-        out = {"thickness": np.array([*thickness, math.inf], dtype=float)}
+
+        def layers(dist: Distribution, count: int):
+            return lambda rng: [dist.draw(rng) for _ in range(count)]
+
+        thickness = np.array(
+            case_draws(seed, cases, "formation.thickness", layers(self.thickness, n - 1)),
+            dtype=float,
+        ).reshape(len(cases), n - 1)
+        out = {"thickness": np.hstack([thickness, np.full((len(cases), 1), math.inf)])}
         for key, dist in self.properties.items():
-            rng = case_rng(seed, case, f"formation.{key}")
-            out[key] = np.array([dist.draw(rng) for _ in range(n)], dtype=float)
+            out[key] = np.array(
+                case_draws(seed, cases, f"formation.{key}", layers(dist, n)), dtype=float
+            ).reshape(len(cases), n)
         return out

@@ -10,7 +10,7 @@ directory. :func:`load_study` reads them back as one DataFrame.
 Cases and draws
     Case ``i`` (0-based) belongs to sweep point ``i // cases_per_point`` and is replicate
     ``i % cases_per_point`` there. Its random inputs are drawn with
-    :func:`drillstring.formation.case_rng` from ``(seed, replicate, name)``: they depend only
+    :func:`drillstring.streams.case_rng` from ``(seed, replicate, name)``: they depend only
     on the seed and the case index, never on chunking, threads or workers. Every sweep point sees
     the same formations (common random numbers), so differences between points are the effect of
     the operating point, not of sampling noise. A study without a sweep has one point and
@@ -71,7 +71,8 @@ import pyarrow.parquet as pq
 from .config import Config, preset, read_toml
 from .config import _check_int as _int
 from .errors import ConfigError, ConfigTypeError
-from .formation import Distribution, RandomLayers, case_rng, distribution_from_dict
+from .formation import Distribution, RandomLayers, distribution_from_dict
+from .streams import case_draws
 
 __all__ = [
     "COUNT_METRICS",
@@ -290,16 +291,12 @@ class Study:
         for key, values in self.sweep_points().items():
             out[key] = values[point]
         for key, dist in self.distributions.items():
-            out[key] = np.array(
-                [dist.draw(case_rng(self.seed, int(j), key)) for j in replicate], dtype=float
-            )
+            out[key] = np.array(case_draws(self.seed, replicate, key, dist.draw), dtype=float)
         if self.layers is not None:
-            drawn = [self.layers.draw(self.seed, int(j)) for j in replicate]
+            drawn = self.layers.draw_cases(self.seed, replicate)
             for name in ("thickness", *self.layers.properties):
                 for layer in range(self.layers.n_layers):
-                    out[_layer_column(name, layer)] = np.array(
-                        [d[name][layer] for d in drawn], dtype=float
-                    )
+                    out[_layer_column(name, layer)] = drawn[name][:, layer]
         return out
 
     # --- serialisation --------------------------------------------------------------------
