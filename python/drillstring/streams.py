@@ -4,8 +4,7 @@ The stream of quantity ``name`` in case ``i`` of a study seeded with ``seed`` is
 :func:`case_rng`: ``numpy.random.Generator(PCG64(SeedSequence(seed, spawn_key=(i, tag))))``
 with ``tag`` the CRC-32 of ``name``. Building one costs ~18 us (most of it inside numpy's
 ``SeedSequence`` and ``PCG64`` constructors), which made drawing the inputs of a 10,000-case
-study the largest serial part of a study (~8 % of its wall time on two threads, and what
-kept two threads below twice the throughput of one).
+study (0.72 s) the largest serial part of a study, ~8 % of its wall time on two threads.
 
 :func:`case_draws` produces the same streams without constructing them: it runs numpy's
 documented, stream-stable seeding algorithms -- ``SeedSequence`` entropy mixing and
@@ -109,17 +108,26 @@ def _pcg64_states(seed: int, cases: np.ndarray, tag: int) -> list[tuple[int, int
     return out
 
 
+def _hasher(init: int, mult: int) -> Callable[[np.ndarray], np.ndarray]:
+    """SeedSequence's ``hashmix`` with its running multiplier started at ``init`` and
+    advanced by ``mult`` at every call (``mix_entropy`` uses ``INIT_A``/``MULT_A``,
+    ``generate_state`` the same step with ``INIT_B``/``MULT_B``)."""
+    hash_const = init
+
+    def hashmix(value: np.ndarray) -> np.ndarray:
+        nonlocal hash_const
+        value = value ^ np.uint32(hash_const)
+        hash_const = hash_const * mult & _MASK32
+        value = value * np.uint32(hash_const)
+        return value ^ value >> np.uint32(16)
+
+    return hashmix
+
+
 def _mix_entropy(entropy: list, n: int) -> list[np.ndarray]:
     """``SeedSequence.mix_entropy`` on ``n`` entropy arrays at once (words as uint32 arrays
     over the cases, or scalars shared by all)."""
-    hash_const = _INIT_A
-
-    def hashmix(value):
-        nonlocal hash_const
-        value = value ^ np.uint32(hash_const)
-        hash_const = hash_const * _MULT_A & _MASK32
-        value = value * np.uint32(hash_const)
-        return value ^ value >> np.uint32(16)
+    hashmix = _hasher(_INIT_A, _MULT_A)
 
     def mix(x, y):
         r = np.uint32(_MIX_MULT_L) * x - np.uint32(_MIX_MULT_R) * y
@@ -140,11 +148,5 @@ def _mix_entropy(entropy: list, n: int) -> list[np.ndarray]:
 
 def _generate_state(pool: list[np.ndarray], n_words: int) -> list[np.ndarray]:
     """``SeedSequence.generate_state`` as ``n_words`` uint32 words per case."""
-    hash_const = _INIT_B
-    words = []
-    for i in range(n_words):
-        value = pool[i % _POOL_SIZE] ^ np.uint32(hash_const)
-        hash_const = hash_const * _MULT_B & _MASK32
-        value = value * np.uint32(hash_const)
-        words.append(value ^ value >> np.uint32(16))
-    return words
+    hashmix = _hasher(_INIT_B, _MULT_B)
+    return [hashmix(pool[i % _POOL_SIZE]) for i in range(n_words)]
