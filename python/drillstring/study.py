@@ -55,7 +55,6 @@ import json
 import math
 import os
 import sys
-import tomllib
 import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -626,8 +625,8 @@ def _prepare(study: Study, out_dir: Path) -> str:
     has_chunks = any(out_dir.glob(_CHUNK_GLOB))
     if spec_path.exists() and has_chunks:
         try:
-            existing = Study.from_dict(tomllib.loads(spec_path.read_text(encoding="utf-8")))
-        except (ConfigError, tomllib.TOMLDecodeError) as exc:
+            existing = Study.from_dict(read_toml(spec_path, "study"))
+        except ConfigError as exc:
             raise StudyError(f"{spec_path} is not a study specification: {exc}") from None
         if existing.fingerprint() != fingerprint:
             raise StudyError(
@@ -871,7 +870,7 @@ def _saved_study(out_dir: Path) -> Study:
     spec_path = out_dir / _SPEC_FILE
     if not spec_path.exists():
         raise StudyError(f"{out_dir} holds no study ({_SPEC_FILE} is missing)")
-    return Study.from_dict(tomllib.loads(spec_path.read_text(encoding="utf-8")))
+    return Study.from_dict(read_toml(spec_path, "study"))
 
 
 def _nullable(arrow_type: pa.DataType) -> Any:
