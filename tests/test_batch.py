@@ -147,10 +147,11 @@ def test_bad_layer_is_a_failure_of_that_case(base):
 
 
 def test_api_misuse_raises(base):
-    with pytest.raises(ConfigError, match="unknown override key"):
+    # The same messages as a single run with the key.
+    with pytest.raises(ConfigError, match="unknown key 'run.nonsense'"):
         core.simulate_batch(base, {"run.nonsense": np.ones(2)})
     with pytest.raises(ConfigError, match="lqr"):
-        core.simulate_batch(base, {"controller.k1": np.ones(2)})
+        core.simulate_batch(base, {"controller.gains[0]": np.ones(2)})
     with pytest.raises(ValueError, match="expected 2 cases"):
         core.simulate_batch(base, {"params.mu": np.ones(2), "params.zeta": np.ones(3)})
     with pytest.raises(ValueError, match=r"\(n_cases,\)"):

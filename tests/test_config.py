@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from drillstring._schema import FIELDS
 from drillstring.config import (
     CONTROLLER_KINDS,
     Config,
@@ -155,35 +156,18 @@ def test_unknown_preset():
 # --- the flat dict for the Rust binding -------------------------------------------------------
 
 
-def test_core_dict_keys_and_types():
+def test_core_dict_keys_are_the_schema_keys():
     core = preset("paper_closed_loop").to_core_dict()
-    assert all(isinstance(v, (float, str)) for v in core.values())
     params_keys = {k.split(".", 1)[1] for k in core if k.startswith("params.")}
     assert params_keys == {f.name for f in dataclasses.fields(Params)}
-    expected_rest = {
-        "controller.kind",
-        *(f"controller.k{i}" for i in range(1, 6)),
-        "wall.model",
-        "wall.k_w",
-        "wall.c_w",
-        "wall.v_eps",
-        "wall.rest_threshold",
-        "solver.rtol",
-        "solver.atol",
-        "solver.max_step",
-        "solver.event_samples",
-        "solver.max_steps",
-        "run.t_end",
-        "run.dt",
-        "run.r0",
-        "model.tob_model",
-        "model.elastic_moment",
-    }
-    assert {k for k in core if not k.startswith("params.")} == expected_rest  # lqr: no kp/ki/kt
+    schema_keys = {f"{r['section']}.{r['name']}" for r in FIELDS}
+    # lqr: every key but the gains of the other kinds
+    unused = {"controller.kp", "controller.ki", "controller.kt"}
+    assert set(core) == schema_keys - unused
     assert core["params.f_0"] == 1e5 and core["params.omega_d"] == 11.6
     assert core["controller.kind"] == "lqr"
-    assert [core[f"controller.k{i}"] for i in range(1, 6)] == list(TABLE1_GAINS)
-    assert core["model.elastic_moment"] == 1.0 and core["solver.event_samples"] == 4.0
+    assert core["controller.gains"] == list(TABLE1_GAINS)
+    assert core["model.elastic_moment"] is True and core["solver.event_samples"] == 4
 
 
 @pytest.mark.parametrize(
@@ -220,10 +204,9 @@ def _law(kind: str, cfg: ControllerConfig, p: Params, z: np.ndarray) -> float:
 
 
 @pytest.mark.parametrize("kind", ["open_loop", "pi", "torque_feedback", "lqr"])
-def test_core_gains_reproduce_each_controller_law(kind):
+def test_equivalent_gains_reproduce_each_controller_law(kind):
     cfg = Config.paper(kind)
-    core = cfg.to_core_dict()
-    k = np.array([core[f"controller.k{i}"] for i in range(1, 6)])
+    k = np.array(cfg.controller.equivalent_gains(cfg.params))
     rng = np.random.default_rng(2)
     for z in rng.normal(size=(10, 5)) * [0.5, 1.0, 1.0, 3.0, 100.0]:
         assert -k @ z == pytest.approx(_law(kind, cfg.controller, cfg.params, z), rel=1e-12)

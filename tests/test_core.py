@@ -82,13 +82,13 @@ def test_derived_parameters_and_critical_frequencies_match_the_paper():
         "omega_axial": 3.97,
         "omega_torsional": 1.3,
         "omega_whirl": 6.65,
-        "omega_axial_in_contact": 26.3,
+        "omega_axial_contact": 26.3,
     }
     for name, value in paper.items():
         assert d[name] == pytest.approx(value, rel=0.015), name
-    # The Rust and the Python Appendix A agree (two implementations).
+    # Python's Derived is the core's, under the same names.
     py = ds.Params.table1().derived()
-    assert d["J"] == pytest.approx(py.j, rel=1e-12)
+    assert d["j"] == py.j
     assert d["k_a"] == pytest.approx(py.k_a, rel=1e-12)
     assert d["c_h"] == pytest.approx(2 / (3 * math.pi) * 1500 * 1.0 * 0.2286 * 19.81, rel=1e-12)
 
@@ -177,14 +177,14 @@ def test_lift_offs_and_touch_downs_alternate_in_the_event_log(paper_runs):
 
 def test_the_core_rejects_bad_values_naming_the_key():
     base = ds.Config.paper().to_core_dict()
-    with pytest.raises(ds.ConfigError, match=r"params\.d_o") as err:
+    with pytest.raises(ds.ConfigError, match=r"params\.d_h .*> d_o = 0\.5 m") as err:
         _drillcore.simulate({**base, "params.d_o": 0.5})
-    assert isinstance(err.value, ValueError) and err.value.field == "params.d_o"
+    assert isinstance(err.value, ValueError) and err.value.field == "params.d_h"
     with pytest.raises(ds.ConfigError, match="params.rho") as err:
         _drillcore.simulate({**base, "params.rho": float("nan")})
-    with pytest.raises(ds.ConfigError, match='unknown configuration key "params.typo"'):
+    with pytest.raises(ds.ConfigError, match="unknown key 'params.typo'"):
         _drillcore.simulate({**base, "params.typo": 1.0})
-    with pytest.raises(ds.ConfigTypeError, match="params.f_0 must be a number") as err:
+    with pytest.raises(ds.ConfigTypeError, match="params.f_0 must be a real number") as err:
         _drillcore.simulate({**base, "params.f_0": "heavy"})
     assert isinstance(err.value, TypeError)
     with pytest.raises(ds.ConfigError, match="run.t_end"):

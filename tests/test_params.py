@@ -123,7 +123,7 @@ def test_bending_stiffness_decreases_with_wob_and_tob():
     d = Params.table1().derived()
     assert d.k(0.0, 0.0) == d.k_0
     # (A.4): the Euler buckling load of the simply supported section is 2 l_1 k_0 / pi^2
-    f_euler = 2 * d.l_1 * d.k_0 / math.pi**2
+    f_euler = 2 * Params.table1().l_1 * d.k_0 / math.pi**2
     assert d.k(f_euler, 0.0) == pytest.approx(0.0, abs=1e-9 * d.k_0)
     assert d.k(1e5, 7.8e3) < d.k(1e5, 0.0) < d.k_0
 

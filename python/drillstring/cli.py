@@ -342,24 +342,31 @@ def _complex(z: complex) -> str:
 
 # --- info ---------------------------------------------------------------------------------------
 
+#: Appendix A quantities: core name -> (symbol, unit, meaning).
 _DERIVED_UNITS = {
-    "I_A": ("m^4", "area moment of inertia of the collars"),
-    "I_p": ("m^4", "polar moment of inertia of the drill pipe"),
-    "G": ("Pa", "shear modulus E / (2 (1 + nu))"),
-    "J": ("kg m^2", "drillstring mass moment of inertia (A.1)"),
-    "m": ("kg", "effective mass of the collars (A.2)"),
-    "m_f": ("kg", "added fluid mass (A.3)"),
-    "k_0": ("N/m", "bending stiffness k at zero WOB and TOB (A.4)"),
-    "k_T": ("N m/rad", "torsional stiffness (A.5)"),
-    "c_h": ("N s^2/m^2", "hydrodynamic damping (A.6)"),
-    "c_v": ("N m s", "viscous damping (A.7)"),
-    "m_a": ("kg", "effective axial mass (A.8)"),
-    "k_a": ("N/m", "effective axial stiffness (A.9)"),
-    "clearance": ("m", "radial clearance (d_h - d_o) / 2"),
-    "R": ("m", "collar radius d_o / 2"),
-    "r_h": ("m", "bit radius d_h / 2"),
-    "rop": ("m/s", "rate of penetration (Eq. 13)"),
-    "delta_c": ("m", "depth of cut per revolution (Eq. 12)"),
+    "i_a": ("I_A", "m^4", "area moment of inertia of the collars"),
+    "i_p": ("I_p", "m^4", "polar moment of inertia of the drill pipe"),
+    "shear_modulus": ("G", "Pa", "shear modulus E / (2 (1 + nu))"),
+    "j": ("J", "kg m^2", "drillstring mass moment of inertia (A.1)"),
+    "m": ("m", "kg", "effective mass of the collars (A.2)"),
+    "m_f": ("m_f", "kg", "added fluid mass (A.3)"),
+    "m_lat": ("m + m_f", "kg", "lateral mass"),
+    "k_0": ("k_0", "N/m", "bending stiffness k at zero WOB and TOB (A.4)"),
+    "k_tob": ("pi^3/(2 l_1^2)", "1/m^2", "TOB coefficient of k (A.4)"),
+    "k_wob": ("pi^2/(2 l_1)", "1/m", "WOB coefficient of k (A.4)"),
+    "k_t": ("k_T", "N m/rad", "torsional stiffness (A.5)"),
+    "c_h": ("c_h", "N s^2/m^2", "hydrodynamic damping (A.6)"),
+    "c_v": ("c_v", "N m s", "viscous damping (A.7)"),
+    "m_a": ("m_a", "kg", "effective axial mass (A.8)"),
+    "k_a": ("k_a", "N/m", "effective axial stiffness (A.9)"),
+    "clearance": ("c", "m", "radial clearance (d_h - d_o) / 2"),
+    "r_collar": ("R", "m", "collar radius d_o / 2"),
+    "r_h": ("r_h", "m", "bit radius d_h / 2"),
+    "rop": ("ROP", "m/s", "rate of penetration (Eq. 13)"),
+    "delta_c": ("delta_c", "m", "depth of cut per revolution (Eq. 12)"),
+    "tob_cutting": ("zeta sqrt(r_h delta_c)", "m", "cutting term of the TOB (Eq. 11)"),
+    "j_drive": ("J_rt + n^2 J_m", "kg m^2", "drive inertia at the table (Eq. 4)"),
+    "n_k_m": ("n K_m", "N m/A", "motor torque constant at the table"),
 }
 
 #: Critical frequencies: core key -> (label, paper value in rad/s, Section 4).
@@ -367,7 +374,7 @@ _FREQUENCIES = {
     "omega_axial": ("axial", 3.97),
     "omega_torsional": ("torsional", 1.3),
     "omega_whirl": ("whirl (bending)", 6.65),
-    "omega_axial_in_contact": ("axial with the bit in contact", 26.3),
+    "omega_axial_contact": ("axial with the bit in contact", 26.3),
 }
 
 
@@ -390,8 +397,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
     for key, value in d.items():
         if key in _FREQUENCIES:
             continue
-        unit, meaning = _DERIVED_UNITS.get(key, ("", ""))
-        rows.append((key, _fmt(value), unit, meaning))
+        symbol, unit, meaning = _DERIVED_UNITS.get(key, (key, "", ""))
+        rows.append((symbol, _fmt(value), unit, meaning))
     print(_table(rows, ("quantity", "value", "unit", "meaning"), "lrll"))
     table1 = p == Params.table1()
     print(f"\ncritical frequencies (rad/s), desired speed ω_d = {p.omega_d:g} rad/s:")

@@ -67,6 +67,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
+from . import _schema
 from .config import Config, preset, read_toml
 from .config import _check_int as _int
 from .errors import ConfigError, ConfigTypeError
@@ -93,37 +94,18 @@ __all__ = [
     "study_main",
 ]
 
-FLOAT_METRICS = (
-    "peak_bit_speed",
-    "min_bit_speed",
-    "stick_fraction",
-    "off_bottom_fraction",
-    "peak_lateral",
-    "rms_top_torque",
-    "peak_top_torque",
-    "mean_wob_last_half",
-    "mean_bit_speed_last_half",
-    "max_table_speed_deviation",
-    "wall_contact_fraction",
-)
-COUNT_METRICS = ("n_impacts", "n_lift_offs")
+FLOAT_METRICS = _schema.SUMMARY_FLOATS
+COUNT_METRICS = _schema.SUMMARY_COUNTS
 #: The per-case summary metrics (``docs/model.md``, "Outputs").
 SUMMARY_METRICS = FLOAT_METRICS + COUNT_METRICS
-# Further columns of the batch engine (``_drillcore.pyi``).
-_FLOAT_EXTRAS = ("f_bar", "t_reached")
-_COUNT_EXTRAS = ("n_touch_downs", "n_contact_mode_changes", "final_layer")
+# Further columns of the batch engine (``_drillcore.pyi``), named by the core.
+_FLOAT_EXTRAS = tuple(n for n in _schema.BATCH_FLOATS if n not in FLOAT_METRICS)
+_BATCH_COUNTS = tuple(n for n in _schema.BATCH_COUNTS if n not in COUNT_METRICS)
 _SOLVER_COUNTS = ("n_rhs", "n_accepted", "n_rejected", "n_events", "frictionless_fallbacks")
+_COUNT_EXTRAS = tuple(n for n in _BATCH_COUNTS if n not in _SOLVER_COUNTS)
 
 #: Signals that can be kept as decimated time series (``_drillcore.simulate_batch``).
-SERIES_SIGNALS = (
-    "bit_speed",
-    "table_speed",
-    "wob",
-    "top_torque",
-    "lateral_r",
-    "x",
-    "contact_mode",
-)
+SERIES_SIGNALS = _schema.SERIES_SIGNALS
 _SERIES_T_KEY = b"drillstring.series_t"
 
 _SPEC_FILE = "study.toml"
@@ -198,8 +180,13 @@ class Study:
 
         def numeric(where: str, key: str) -> str:
             flat = _flat_key(key)
-            if not isinstance(core.get(flat), float):
-                numeric_keys = [k for k, v in core.items() if isinstance(v, float)]
+            value = core.get(flat)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                numeric_keys = [
+                    k
+                    for k, v in core.items()
+                    if isinstance(v, (int, float)) and not isinstance(v, bool)
+                ]
                 raise ConfigError(
                     f"{where}.{key}: {flat!r} is not a numeric configuration key; allowed: "
                     + ", ".join(numeric_keys),

@@ -1,39 +1,31 @@
 //! PyO3 bindings of `drillcore`: conversions, error mapping and GIL release only.
 //!
-//! Python hands over a flat configuration dict (`drillstring.config.Config.to_core_dict`), never
-//! callbacks; the integration runs with the GIL released. Bad configurations raise
-//! `drillstring.errors.ConfigError` (a `ValueError`) or `ConfigTypeError` (also a `TypeError`)
-//! naming the key; an integration failure is returned as data (`failure`) with its time and
-//! cause, together with the outputs computed up to it.
+//! Python hands over a flat configuration dict of schema keys (`Config.to_core_dict()`:
+//! `params.f_0`, `controller.kind`, …), never callbacks; the core checks it
+//! (`drillcore::config`) and the integration runs with the GIL released. Bad configurations
+//! raise `drillstring.errors.ConfigError` (a `ValueError`) or `ConfigTypeError` (also a
+//! `TypeError`) naming the key; an integration failure is returned as data (`failure`) with
+//! its time and cause, together with the outputs computed up to it.
 
 mod batch;
-mod config;
+mod convert;
+mod observer;
+mod outputs;
 
-use drillcore::model::{self, ContactMode, ModelEvent, Simulation};
-use numpy::{
-    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
-};
+use drillcore::config::{schema, RunConfig, Value};
+use drillcore::model::formation::resolve;
+use drillcore::model::{self, Model};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use config::{
-    config_error, core_config, core_config_observed, formation_config, observer_config, to_py_err,
-};
-
-fn mode_name(m: ContactMode) -> &'static str {
-    match m {
-        ContactMode::Free => "free",
-        ContactMode::Rolling => "rolling",
-        ContactMode::Sliding => "sliding",
-        ContactMode::Compliant => "compliant",
-    }
-}
+use convert::{config_err, model_err, run_config, table, table_to_py};
 
 /// Runs one simulation; returns a dict of numpy arrays and plain values (see `_drillcore.pyi`).
 /// `observer` (the matrices of `Config.observer_arrays()`) is required for
 /// `controller.kind = "lqr_observer"` and rejected for the other kinds (an empty dict counts as
-/// none); with it `signals["bit_speed_estimate"]` holds the estimated bit speed.
+/// none).
 #[pyfunction]
 #[pyo3(signature = (config, observer=None))]
 fn simulate<'py>(
@@ -41,207 +33,53 @@ fn simulate<'py>(
     config: &Bound<'py, PyDict>,
     observer: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (params, opts, observer_gains) = core_config_observed(config)?;
-    let formation = formation_config(config, &params)?;
+    let cfg = run_config(config)?;
+    let formation = resolve(&batch::config_formation(config)?, &cfg.params);
+    let (params, opts) = (cfg.params, cfg.model_options());
     let observer = observer.filter(|o| !o.is_empty());
-    let sim = match (observer_gains, observer) {
+    let sim = match (cfg.observer_gains(), observer) {
         (None, None) => py.detach(|| model::simulate_formation(&params, &opts, &formation)),
         (Some(k), Some(obs)) => {
-            let obs = observer_config(obs, k)?;
+            let obs = observer::observer_config(obs, k)?;
             py.detach(|| model::simulate_observed_formation(&params, &opts, &formation, &obs))
         }
-        (Some(_), None) => {
-            return Err(config_error(
-                py,
-                "ConfigError",
-                "controller.kind = \"lqr_observer\" needs the observer matrices: \
-                 simulate(config, observer) with observer = Config.observer_arrays() \
-                 (keys A, B, C, L, w)"
-                    .into(),
-                "controller.kind",
-                None,
-                "an observer dict",
-            ))
-        }
-        (None, Some(_)) => {
-            let kind = config
-                .get_item("controller.kind")?
-                .map(|v| v.str().map(|s| s.to_string()))
-                .transpose()?
-                .unwrap_or_else(|| "open_loop".into());
-            return Err(config_error(
-                py,
-                "ConfigError",
-                format!(
-                    "observer matrices were given but controller.kind = {kind:?} does not use \
-                     them; set controller.kind = \"lqr_observer\" or pass observer=None"
+        (gains, _) => {
+            let message = match gains {
+                Some(_) => "controller.kind = 'lqr_observer' needs the observer matrices: \
+                            simulate(config, observer) with observer = Config.observer_arrays() \
+                            (keys A, B, C, L, w)"
+                    .to_string(),
+                None => format!(
+                    "observer matrices were given but controller.kind = '{}' does not use \
+                     them; set controller.kind = 'lqr_observer' or pass observer=None",
+                    cfg.controller.kind.name()
                 ),
-                "controller.kind",
-                None,
-                "lqr_observer",
-            ));
+            };
+            let e =
+                drillcore::config::ConfigError::value("controller.kind", message, "lqr_observer");
+            return Err(config_err(py, &e));
         }
     }
-    .map_err(|e| to_py_err(py, &e))?;
-    simulation_to_dict(py, sim)
+    .map_err(|e| model_err(py, &e))?;
+    outputs::simulation_to_dict(py, sim)
 }
 
-/// The stored outputs of one run (`simulate(...)["outputs"]`): the public states and the
-/// derived signals are computed from the stored internal states when asked for, so a caller
-/// that reads only the summary or the events does not pay for them.
-#[pyclass(frozen, module = "drillstring._drillcore")]
-struct Outputs {
-    sim: Simulation,
+/// A validated model of a flat configuration.
+fn model_of(config: &Bound<'_, PyDict>) -> PyResult<Model> {
+    let cfg = run_config(config)?;
+    if cfg.observer_gains().is_some() {
+        let message = "controller.kind = 'lqr_observer' runs only in simulate(config, observer)";
+        let allowed = "open_loop, lqr, pi, torque_feedback";
+        let e = drillcore::config::ConfigError::value("controller.kind", message.into(), allowed);
+        return Err(config_err(config.py(), &e));
+    }
+    Model::new(cfg.params, cfg.model_options()).map_err(|e| model_err(config.py(), &e))
 }
 
-#[pymethods]
-impl Outputs {
-    /// The states `(n, 11)` in `state_names` order.
-    fn states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let n = self.sim.t.len();
-        let flat = py.detach(|| self.sim.states().into_flattened());
-        PyArray1::from_vec(py, flat).reshape([n, 11])
-    }
-
-    /// The derived signals: a dict of `(n,)` arrays (`contact_mode` as uint8).
-    fn signals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let g = py.detach(|| self.sim.signals());
-        let signals = PyDict::new(py);
-        for (name, v) in [
-            ("wob", g.wob),
-            ("tob", g.tob),
-            ("top_torque", g.top_torque),
-            ("v_c", g.v_c),
-            ("current", g.current),
-            ("bit_speed", g.bit_speed),
-            ("table_speed", g.table_speed),
-            ("lateral_r", g.lateral_r),
-            ("wall_force", g.wall_force),
-        ] {
-            signals.set_item(name, PyArray1::from_vec(py, v))?;
-        }
-        signals.set_item("contact_mode", PyArray1::from_vec(py, g.contact_mode))?;
-        // Only the observer loop has an estimate; other runs keep equal-length signal columns.
-        if !g.bit_speed_estimate.is_empty() {
-            signals.set_item(
-                "bit_speed_estimate",
-                PyArray1::from_vec(py, g.bit_speed_estimate),
-            )?;
-        }
-        Ok(signals)
-    }
-
-    /// Number of output samples.
-    fn __len__(&self) -> usize {
-        self.sim.t.len()
-    }
-}
-
-/// Converts a finished run: the output times, events, statistics and summary at once, the
-/// states and signals behind an [`Outputs`] handle.
-fn simulation_to_dict(py: Python<'_>, sim: Simulation) -> PyResult<Bound<'_, PyDict>> {
-    let out = PyDict::new(py);
-    out.set_item("t", PyArray1::from_slice(py, &sim.t))?;
-    out.set_item("state_names", PyList::new(py, model::PUBLIC_NAMES)?)?;
-    out.set_item("events", events_to_dict(py, &sim.events)?)?;
-
-    let s = &sim.stats;
-    let stats = PyDict::new(py);
-    stats.set_item("n_rhs", s.n_rhs)?;
-    stats.set_item("n_accepted", s.n_accepted)?;
-    stats.set_item("n_rejected", s.n_rejected)?;
-    stats.set_item("n_events", s.n_events)?;
-    stats.set_item("stiff", s.stiff)?;
-    stats.set_item("frictionless_fallbacks", sim.frictionless_fallbacks)?;
-    out.set_item("stats", stats)?;
-
-    let m = &sim.summary;
-    let summary = PyDict::new(py);
-    for (name, v) in [
-        ("peak_bit_speed", m.peak_bit_speed),
-        ("min_bit_speed", m.min_bit_speed),
-        ("stick_fraction", m.stick_fraction),
-        ("off_bottom_fraction", m.off_bottom_fraction),
-        ("peak_lateral", m.peak_lateral),
-        ("rms_top_torque", m.rms_top_torque),
-        ("peak_top_torque", m.peak_top_torque),
-        ("mean_wob_last_half", m.mean_wob_last_half),
-        ("mean_bit_speed_last_half", m.mean_bit_speed_last_half),
-        ("max_table_speed_deviation", m.max_table_speed_deviation),
-        ("wall_contact_fraction", m.wall_contact_fraction),
-    ] {
-        summary.set_item(name, v)?;
-    }
-    summary.set_item("n_impacts", m.n_impacts)?;
-    summary.set_item("n_lift_offs", m.n_lift_offs)?;
-    out.set_item("summary", summary)?;
-    out.set_item("f_bar", sim.f_bar)?;
-
-    match &sim.failure {
-        None => out.set_item("failure", py.None())?,
-        Some(e) => {
-            let f = PyDict::new(py);
-            f.set_item("kind", config::failure_kind(e))?;
-            f.set_item("t", e.time())?;
-            f.set_item("message", e.to_string())?;
-            out.set_item("failure", f)?;
-        }
-    }
-    out.set_item("outputs", Outputs { sim })?;
-    Ok(out)
-}
-
-fn events_to_dict<'py>(py: Python<'py>, events: &[ModelEvent]) -> PyResult<Bound<'py, PyDict>> {
-    let n = events.len();
-    let mut kind = Vec::with_capacity(n);
-    let mut t = Vec::with_capacity(n);
-    let mut approach = vec![f64::NAN; n];
-    let mut p_r = vec![f64::NAN; n];
-    let mut p_theta = vec![f64::NAN; n];
-    let mut rolling: Vec<Option<bool>> = vec![None; n];
-    let mut from: Vec<Option<&str>> = vec![None; n];
-    let mut to: Vec<Option<&str>> = vec![None; n];
-    let mut layer: Vec<Option<usize>> = vec![None; n];
-    for (i, e) in events.iter().enumerate() {
-        t.push(e.t());
-        kind.push(match *e {
-            ModelEvent::Impact {
-                approach_velocity,
-                p_r: pr,
-                p_theta: pt,
-                rolling: rl,
-                ..
-            } => {
-                approach[i] = approach_velocity;
-                p_r[i] = pr;
-                p_theta[i] = pt;
-                rolling[i] = Some(rl);
-                "impact"
-            }
-            ModelEvent::LiftOff { .. } => "lift_off",
-            ModelEvent::TouchDown { .. } => "touch_down",
-            ModelEvent::ContactMode { from: a, to: b, .. } => {
-                from[i] = Some(mode_name(a));
-                to[i] = Some(mode_name(b));
-                "contact_mode"
-            }
-            ModelEvent::LayerChange { layer: k, .. } => {
-                layer[i] = Some(k);
-                "layer_change"
-            }
-        });
-    }
-    let d = PyDict::new(py);
-    d.set_item("kind", PyList::new(py, kind)?)?;
-    d.set_item("t", PyArray1::from_vec(py, t))?;
-    d.set_item("approach_velocity", PyArray1::from_vec(py, approach))?;
-    d.set_item("p_r", PyArray1::from_vec(py, p_r))?;
-    d.set_item("p_theta", PyArray1::from_vec(py, p_theta))?;
-    d.set_item("rolling", PyList::new(py, rolling)?)?;
-    d.set_item("from", PyList::new(py, from)?)?;
-    d.set_item("to", PyList::new(py, to)?)?;
-    d.set_item("layer", PyList::new(py, layer)?)?;
-    Ok(d)
+fn state_of(row: &[f64]) -> PyResult<[f64; 11]> {
+    row.try_into().map_err(|_| {
+        PyValueError::new_err(format!("state: expected (11,) but found ({},)", row.len()))
+    })
 }
 
 /// The model's derivative at one `(t, state)` (public order, free flight).
@@ -252,14 +90,8 @@ fn derivative<'py>(
     t: f64,
     state: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let (params, opts) = core_config(config)?;
-    let model = model::Model::new(params, opts).map_err(|e| to_py_err(py, &e))?;
-    let s: [f64; 11] = state.as_slice()?.try_into().map_err(|_| {
-        PyValueError::new_err(format!(
-            "state: expected (11,) but found ({},)",
-            state.len()
-        ))
-    })?;
+    let model = model_of(config)?;
+    let s = state_of(state.as_slice()?)?;
     Ok(PyArray1::from_slice(
         py,
         &model::simulate::derivative_with(&model, t, &s),
@@ -274,10 +106,8 @@ fn derivatives<'py>(
     t: PyReadonlyArray1<'py, f64>,
     states: PyReadonlyArray2<'py, f64>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let (params, opts) = core_config(config)?;
-    let model = model::Model::new(params, opts).map_err(|e| to_py_err(py, &e))?;
-    let t = t.as_array();
-    let states = states.as_array();
+    let model = model_of(config)?;
+    let (t, states) = (t.as_array(), states.as_array());
     if states.ncols() != 11 || states.nrows() != t.len() {
         return Err(PyValueError::new_err(format!(
             "states: expected ({}, 11) but found {:?}",
@@ -299,45 +129,148 @@ fn initial_state<'py>(
     py: Python<'py>,
     config: &Bound<'py, PyDict>,
 ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
-    let (params, opts) = core_config(config)?;
-    let model = model::Model::new(params, opts).map_err(|e| to_py_err(py, &e))?;
+    let model = model_of(config)?;
     let y = model::to_public(&model.initial_state());
     Ok((PyArray1::from_slice(py, &y), model.f_bar))
 }
 
-/// Appendix A quantities and the critical frequencies of Section 4, SI units.
+/// Appendix A quantities and the critical frequencies of Section 4, SI units, by the names
+/// of `drillcore::model::Derived` (`k_t`, `r_collar`, `omega_axial_contact`).
 #[pyfunction]
 fn derived<'py>(py: Python<'py>, config: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
-    let (params, _) = core_config(config)?;
-    let d = params.derived();
-    let c = d.critical_frequencies(&params);
+    let p = run_config(config)?.params;
+    let d = p.derived();
     let out = PyDict::new(py);
-    for (name, v) in [
-        ("I_A", d.i_a),
-        ("I_p", d.i_p),
-        ("G", d.shear_modulus),
-        ("J", d.j),
-        ("m", d.m),
-        ("m_f", d.m_f),
-        ("k_0", d.k_0),
-        ("k_T", d.k_t),
-        ("c_h", d.c_h),
-        ("c_v", d.c_v),
-        ("m_a", d.m_a),
-        ("k_a", d.k_a),
-        ("clearance", d.clearance),
-        ("R", d.r_collar),
-        ("r_h", d.r_h),
-        ("rop", d.rop),
-        ("delta_c", d.delta_c),
-        ("omega_axial", c.axial),
-        ("omega_torsional", c.torsional),
-        ("omega_whirl", c.whirl),
-        ("omega_axial_in_contact", c.axial_in_contact),
-    ] {
+    for (name, v) in d
+        .named()
+        .into_iter()
+        .chain(d.critical_frequencies(&p).named())
+    {
         out.set_item(name, v)?;
     }
     Ok(out)
+}
+
+/// The schema: one dict per key (`section`, `name`, `symbol`, `unit`, `doc`, `kind`,
+/// `default`, `allowed`, `range` `(lo, hi, lo_inclusive, hi_inclusive)` for reals, `choices`
+/// for choices, `bounds` for integers, `hint`, `used_by`).
+#[pyfunction]
+fn config_schema(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
+    let rows = PyList::empty(py);
+    for f in schema::FIELDS {
+        let d = PyDict::new(py);
+        d.set_item("section", f.section)?;
+        d.set_item("name", f.name)?;
+        d.set_item("symbol", f.symbol)?;
+        d.set_item("unit", f.unit)?;
+        d.set_item("doc", f.doc)?;
+        d.set_item("hint", f.hint.name())?;
+        d.set_item("allowed", f.allowed())?;
+        d.set_item("used_by", f.used_by.map(|u| u.text))?;
+        d.set_item("default", convert::to_py(py, &f.default_value())?)?;
+        let kind = match f.kind {
+            schema::Kind::Real { range, .. } => {
+                d.set_item(
+                    "range",
+                    (range.lo, range.hi, range.lo_inclusive, range.hi_inclusive),
+                )?;
+                "real"
+            }
+            schema::Kind::Count { lo, hi, .. } => {
+                d.set_item("bounds", (lo, hi))?;
+                "integer"
+            }
+            schema::Kind::Flag { .. } => "bool",
+            schema::Kind::Choice { names, .. } => {
+                d.set_item("choices", names.to_vec())?;
+                "choice"
+            }
+            schema::Kind::Gains { .. } => "gains",
+        };
+        d.set_item("kind", kind)?;
+        rows.append(d)?;
+    }
+    Ok(rows)
+}
+
+/// Checks one section's entries (`{"f_0": 1e5}` for `"params"`) and returns the section's
+/// values as the configuration uses them (defaults filled in, unused gains left out). Errors
+/// name the key relative to the section (`f_0`).
+#[pyfunction]
+fn check_section<'py>(
+    py: Python<'py>,
+    section: &str,
+    entries: &Bound<'py, PyDict>,
+    kind: Option<&str>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let mut cfg = RunConfig::default();
+    if let Some(kind) = kind {
+        cfg.set("controller.kind", &Value::Text(kind.into()))
+            .map_err(|e| config_err(py, &e))?;
+    }
+    let entries = table(entries, 1)?;
+    let mut local = cfg;
+    for (key, value) in &entries {
+        let field = schema::field(section, key).ok_or_else(|| {
+            let e = cfg
+                .set(&format!("{section}.{key}"), value)
+                .expect_err("unknown key");
+            config_err(py, &e)
+        })?;
+        field
+            .assign(&mut local, value)
+            .map_err(|e| config_err(py, &e))?;
+    }
+    local
+        .check_section(section)
+        .map_err(|e| config_err(py, &e))?;
+    table_to_py(py, &local.section_table(section))
+}
+
+/// Checks a whole configuration laid out as the TOML file (`{"params": {...}, ...}`) and
+/// returns every section's values as the configuration uses them.
+#[pyfunction]
+fn check_table<'py>(py: Python<'py>, data: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = RunConfig::from_table(&table(data, 0)?).map_err(|e| config_err(py, &e))?;
+    let out = PyDict::new(py);
+    for section in schema::SECTIONS {
+        out.set_item(section, table_to_py(py, &cfg.section_table(section))?)?;
+    }
+    Ok(out)
+}
+
+/// The gains K_1..K_5 for which Eq. 21 is the configured controller's law.
+#[pyfunction]
+fn equivalent_gains(config: &Bound<'_, PyDict>) -> PyResult<[f64; 5]> {
+    Ok(run_config(config)?.equivalent_gains())
+}
+
+/// Checks a whole flat configuration (the relations between sections).
+#[pyfunction]
+fn check_config(config: &Bound<'_, PyDict>) -> PyResult<()> {
+    run_config(config).map(|_| ())
+}
+
+/// The names of the summary metrics of a run (floats, then counts), as `simulate` returns
+/// them.
+#[pyfunction]
+fn summary_names() -> (Vec<&'static str>, Vec<&'static str>) {
+    let s = model::Summary::default();
+    (
+        s.floats().map(|(n, _)| n).to_vec(),
+        s.counts().map(|(n, _)| n).to_vec(),
+    )
+}
+
+/// The columns of a batch result (floats, counts) and the signals a batch series can keep.
+#[pyfunction]
+fn batch_names() -> (Vec<&'static str>, Vec<&'static str>, Vec<&'static str>) {
+    let r = model::RunSummary::default();
+    (
+        r.float_columns().map(|(n, _)| n).to_vec(),
+        r.count_columns().map(|(n, _)| n).to_vec(),
+        drillcore::batch::Signal::ALL.map(|s| s.name()).to_vec(),
+    )
 }
 
 /// The `drillstring._drillcore` extension module.
@@ -349,7 +282,14 @@ fn _drillcore(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(derivatives, m)?)?;
     m.add_function(wrap_pyfunction!(initial_state, m)?)?;
     m.add_function(wrap_pyfunction!(derived, m)?)?;
+    m.add_function(wrap_pyfunction!(config_schema, m)?)?;
+    m.add_function(wrap_pyfunction!(check_section, m)?)?;
+    m.add_function(wrap_pyfunction!(check_config, m)?)?;
+    m.add_function(wrap_pyfunction!(check_table, m)?)?;
+    m.add_function(wrap_pyfunction!(equivalent_gains, m)?)?;
+    m.add_function(wrap_pyfunction!(summary_names, m)?)?;
+    m.add_function(wrap_pyfunction!(batch_names, m)?)?;
     m.add_function(wrap_pyfunction!(batch::simulate_batch, m)?)?;
-    m.add_class::<Outputs>()?;
+    m.add_class::<outputs::Outputs>()?;
     Ok(())
 }

@@ -21,6 +21,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use rayon::prelude::*;
 use thiserror::Error;
 
+use crate::config::{schema, ConfigError, Field, Kind, RunConfig, Value};
+use crate::model::formation::{resolve, LayerTemplate, LAYER_FIELDS};
 use crate::model::simulate::{simulate_summary_with, Sample};
 use crate::model::{Formation, ModelError, ModelOptions, Params, RunSummary};
 
@@ -271,4 +273,263 @@ where
             .map(|i| run_built(|| case(i), series))
             .collect()
     }))
+}
+
+/// Per-case values of numeric configuration keys: a study's sweep or Monte Carlo draws. Each
+/// case is the base configuration with its row of values written through the schema
+/// ([`RunConfig::set`]) and then validated ([`RunConfig::validate`]), so a swept value gets
+/// exactly the error a single run with that value gets.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Overrides {
+    keys: Vec<String>,
+    columns: Vec<Vec<f64>>,
+    n_cases: usize,
+}
+
+impl Overrides {
+    /// Columns `(key, one value per case)`; a key is any real or integer key of the schema
+    /// (`params.k_c`, `solver.rtol`) or one gain (`controller.gains[2]`). Unknown keys, keys
+    /// the base configuration does not use, and columns of different lengths are errors.
+    pub fn new(base: &RunConfig, columns: Vec<(String, Vec<f64>)>) -> Result<Self, ConfigError> {
+        let mut n_cases = None;
+        let mut keys = Vec::with_capacity(columns.len());
+        let mut values = Vec::with_capacity(columns.len());
+        for (key, column) in columns {
+            let mut probe = *base;
+            let first = column.first().copied().unwrap_or(f64::NAN);
+            match override_target(&key)? {
+                Target::Field(f) => {
+                    if !matches!(f.kind, Kind::Real { .. } | Kind::Count { .. }) {
+                        return Err(ConfigError::value(
+                            &key,
+                            format!("{key} cannot be overridden per case: only numeric keys can"),
+                            "a numeric key",
+                        ));
+                    }
+                    // Checks the key is used by the base configuration and has an effect in
+                    // it (the value is checked per case).
+                    if let Err(e) = f.assign(&mut probe, &Value::Real(first)) {
+                        if e.allowed == "absent" {
+                            return Err(e.with_prefix(f.section));
+                        }
+                    }
+                    if let Some(u) = f.effective.filter(|u| !(u.test)(base)) {
+                        let why = u.explain(&key, base);
+                        let message =
+                            format!("{why}: it cannot be overridden per case in this study");
+                        return Err(ConfigError::value(&key, message, u.text));
+                    }
+                }
+                Target::Gain(_) => {
+                    let f = schema::field("controller", "gains").expect("gains field");
+                    if !f.is_used(base) {
+                        return Err(ConfigError::value(
+                            &key,
+                            format!(
+                                "{key} is not used by controller kind '{}' (only by ('lqr', \
+                                 'lqr_observer'))",
+                                base.controller.kind.name()
+                            ),
+                            "absent",
+                        ));
+                    }
+                }
+            }
+            match n_cases {
+                None => n_cases = Some((column.len(), key.clone())),
+                Some((n, ref first_key)) if n != column.len() => {
+                    return Err(ConfigError::value(
+                        &key,
+                        format!(
+                            "{key}: expected {n} cases (as {first_key}) but found {}",
+                            column.len()
+                        ),
+                        format!("{n} values"),
+                    ))
+                }
+                _ => {}
+            }
+            keys.push(key);
+            values.push(column);
+        }
+        Ok(Self {
+            keys,
+            columns: values,
+            n_cases: n_cases.map_or(1, |(n, _)| n),
+        })
+    }
+
+    /// No overrides: `n_cases` cases of the base configuration (which may differ in their
+    /// formations).
+    pub fn repeat(n_cases: usize) -> Self {
+        Self {
+            keys: Vec::new(),
+            columns: Vec::new(),
+            n_cases,
+        }
+    }
+
+    /// Number of cases (1 without columns).
+    pub fn n_cases(&self) -> usize {
+        self.n_cases
+    }
+
+    /// The overridden keys.
+    pub fn keys(&self) -> &[String] {
+        &self.keys
+    }
+
+    /// The configuration of case `i`: `base` with the case's values, validated.
+    pub fn case(&self, base: &RunConfig, i: usize) -> Result<RunConfig, ConfigError> {
+        let mut cfg = *base;
+        for (key, column) in self.keys.iter().zip(&self.columns) {
+            let v = column[i];
+            match override_target(key)? {
+                Target::Field(f) => {
+                    f.assign(&mut cfg, &Value::Real(v))
+                        .map_err(|e| e.with_prefix(f.section))?;
+                }
+                Target::Gain(k) => {
+                    if !v.is_finite() {
+                        let allowed = "a finite number".to_string();
+                        return Err(ConfigError::out_of_range(key, v, allowed, None));
+                    }
+                    cfg.controller.gains[k] = v;
+                }
+            }
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks every case without running any: the first invalid case and its error, if any.
+    pub fn first_invalid(&self, base: &RunConfig) -> Option<(usize, ConfigError)> {
+        (0..self.n_cases).find_map(|i| self.case(base, i).err().map(|e| (i, e)))
+    }
+}
+
+enum Target {
+    Field(&'static Field),
+    Gain(usize),
+}
+
+fn override_target(key: &str) -> Result<Target, ConfigError> {
+    if let Some(rest) = key.strip_prefix("controller.gains[") {
+        if let Some(k) = rest
+            .strip_suffix(']')
+            .and_then(|d| d.parse::<usize>().ok())
+            .filter(|k| *k < 5)
+        {
+            return Ok(Target::Gain(k));
+        }
+    }
+    let mut probe = RunConfig::default();
+    match schema::field_of_key(key) {
+        Some(f) => Ok(Target::Field(f)),
+        None => Err(probe
+            .set(key, &Value::Real(0.0))
+            .expect_err("an unknown key is an error")),
+    }
+}
+
+/// The formations of a batch: one template for every case, or one per case.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CaseFormations {
+    /// The same layers for every case (no layers: homogeneous).
+    Same(Vec<LayerTemplate>),
+    /// Per-case layers.
+    PerCase(Vec<Vec<LayerTemplate>>),
+}
+
+impl CaseFormations {
+    /// Per-case layers from columns of shape `(n_cases, n_layers)` (row-major), one per
+    /// [`LAYER_FIELDS`] entry (`None`: the case's parameter value; a NaN entry likewise). A
+    /// NaN thickness is padding: a case's layers end at its first NaN thickness, so cases
+    /// with fewer layers share one array.
+    pub fn from_columns(
+        columns: &[Option<Vec<f64>>; 8],
+        n_cases: usize,
+        n_layers: usize,
+    ) -> Result<Self, ConfigError> {
+        for (name, c) in LAYER_FIELDS.iter().zip(columns) {
+            if let Some(c) = c {
+                if c.len() != n_cases * n_layers {
+                    return Err(ConfigError::value(
+                        &format!("formation.{name}"),
+                        format!(
+                            "formation.{name}: expected ({n_cases}, {n_layers}) (as \
+                             formation.thickness) but found {} values",
+                            c.len()
+                        ),
+                        "one value per case and layer",
+                    ));
+                }
+            }
+        }
+        let Some(thickness) = &columns[0] else {
+            return Err(ConfigError::value(
+                "formation.thickness",
+                "formation: \"thickness\" is required (it defines the layers)".into(),
+                "an array of shape (n_cases, n_layers) or (n_layers,)",
+            ));
+        };
+        let per_case = (0..n_cases)
+            .map(|r| {
+                (0..n_layers)
+                    .map(|l| r * n_layers + l)
+                    .take_while(|&at| !thickness[at].is_nan())
+                    .map(|at| {
+                        std::array::from_fn(|i| {
+                            columns[i].as_ref().map(|c| c[at]).filter(|v| !v.is_nan())
+                        })
+                    })
+                    .collect()
+            })
+            .collect();
+        Ok(CaseFormations::PerCase(per_case))
+    }
+
+    /// The template of case `i`.
+    pub fn template(&self, i: usize) -> &[LayerTemplate] {
+        match self {
+            CaseFormations::Same(t) => t,
+            CaseFormations::PerCase(ts) => &ts[i],
+        }
+    }
+}
+
+/// Runs the cases of `overrides` on `base` (summary only, in parallel), each with its
+/// formation from `formations`; a case whose configuration is invalid is recorded as
+/// `invalid_config` naming the key and its range. `lqr_observer` needs the observer (not yet
+/// in the batch engine) and is recorded as invalid.
+pub fn run_overrides(
+    base: &RunConfig,
+    overrides: &Overrides,
+    formations: &CaseFormations,
+    threads: usize,
+    series: Option<&SeriesSpec>,
+) -> Result<Vec<CaseResult>, BatchError> {
+    run_batch_series(overrides.n_cases(), threads, series, |i| {
+        let cfg = overrides.case(base, i)?;
+        if cfg.observer_gains().is_some() {
+            return Err(ModelError::InvalidConfig(ConfigError::value(
+                "controller.kind",
+                "controller.kind = 'lqr_observer' does not run in the batch engine yet".into(),
+                "open_loop, lqr, pi, torque_feedback",
+            )));
+        }
+        Ok(Case {
+            formation: resolve(formations.template(i), &cfg.params),
+            params: cfg.params,
+            options: cfg.model_options(),
+        })
+    })
+}
+
+/// The times of a batch series: the output grid of `cfg` decimated by `every`.
+pub fn series_times(cfg: &RunConfig, every: usize) -> Vec<f64> {
+    crate::model::simulate::output_times(cfg.run.t_end, cfg.run.dt)
+        .into_iter()
+        .step_by(every.max(1))
+        .collect()
 }

@@ -78,7 +78,7 @@ fn a_failing_case_is_recorded_and_the_others_are_unaffected() {
     let f1 = got[1].failure.as_ref().unwrap();
     assert_eq!(f1.kind(), "invalid_config");
     assert!(
-        f1.to_string().contains("`k_c` = -1"),
+        f1.to_string().contains("params.k_c = -1.0 is out of range"),
         "{f1}: the message names the field"
     );
     assert_eq!(got[1].run.t_reached, 0.0);

@@ -43,10 +43,17 @@ fn appendix_a_values() {
     ));
 }
 
-fn rejected(p: Params) -> (&'static str, String) {
+fn rejected(p: Params) -> (String, String) {
     match p.validate() {
-        Err(e @ ModelError::InvalidParameter { field, .. }) => (field, e.to_string()),
-        other => panic!("expected InvalidParameter, got {other:?}"),
+        Err(ModelError::InvalidConfig(e)) => {
+            let key = e
+                .key
+                .strip_prefix("params.")
+                .expect("a params key")
+                .to_string();
+            (key, e.message)
+        }
+        other => panic!("expected InvalidConfig, got {other:?}"),
     }
 }
 
@@ -62,15 +69,15 @@ fn bad_parameters_are_rejected_with_the_field_named() {
     assert!(msg.contains("rho") && msg.contains("-7850"), "{msg}");
     let (f, _) = rejected(Params { j_m: -1.0, ..base });
     assert_eq!(f, "j_m");
-    // Collar must fit in the hole.
+    // Collar must fit in the hole (the borehole is named: it is what must exceed d_o).
     let (f, msg) = rejected(Params { d_o: 0.5, ..base });
-    assert_eq!(f, "d_o");
-    assert!(msg.contains("d_h"), "{msg}");
+    assert_eq!(f, "d_h");
+    assert!(msg.contains("d_o = 0.5"), "{msg}");
     let (f, _) = rejected(Params {
         d_o: base.d_h,
         ..base
     });
-    assert_eq!(f, "d_o");
+    assert_eq!(f, "d_h");
     let (f, _) = rejected(Params { d_i: 0.3, ..base });
     assert_eq!(f, "d_i");
     let (f, _) = rejected(Params {
@@ -100,8 +107,12 @@ fn bad_parameters_are_rejected_with_the_field_named() {
         ..base
     });
     assert_eq!(f, "omega_d");
-    // ROP (Eq. 13) must be positive: F_0 in kN would make it negative.
+    // F_0 in kN is caught as a unit slip, before it would make the ROP (Eq. 13) negative.
     let (f, msg) = rejected(Params { f_0: 100.0, ..base });
+    assert_eq!(f, "f_0");
+    assert!(msg.contains("did you mean 100e3 (100 kN)?"), "{msg}");
+    // ROP must be positive.
+    let (f, msg) = rejected(Params { c_2: -1e-2, ..base });
     assert_eq!(f, "c_2");
     assert!(msg.contains("ROP"), "{msg}");
     assert!(base.validate().is_ok());
@@ -136,8 +147,5 @@ fn bad_options_are_rejected() {
         Err(ModelError::InvalidOption { field: "rtol", .. })
     ));
     let err = drillcore::model::simulate(&Params { d_h: 0.2, ..p }, &ModelOptions::default());
-    assert!(matches!(
-        err,
-        Err(ModelError::InvalidParameter { field: "d_o", .. })
-    ));
+    assert!(matches!(err, Err(ModelError::InvalidConfig(ref e)) if e.key == "params.d_h"));
 }

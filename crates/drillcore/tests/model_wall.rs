@@ -168,6 +168,8 @@ fn impact_case() -> (Params, ModelOptions) {
         p,
         ModelOptions {
             t_end: 30.0,
+            // The grid these bounds were set on (the default output grid is 1 ms).
+            output_dt: 1e-2,
             ..Default::default()
         },
     )

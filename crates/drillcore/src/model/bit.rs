@@ -14,6 +14,13 @@ pub enum TobModel {
     Literal,
 }
 
+impl TobModel {
+    /// Every reading, in the order of [`TobModel::NAMES`].
+    pub const ALL: [TobModel; 2] = [TobModel::RadiusScaled, TobModel::Literal];
+    /// The configuration names (`model.tob_model`).
+    pub const NAMES: [&'static str; 2] = ["radius_scaled", "literal"];
+}
+
 /// Formation surface elevation s = s_0 sin(n_b φ), Eq. 10, m.
 #[inline]
 pub fn surface(p: &Params, phi: f64) -> f64 {

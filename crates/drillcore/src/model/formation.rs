@@ -102,6 +102,30 @@ impl Layer {
     }
 }
 
+/// One layer of a formation template: the [`LAYER_FIELDS`] values, `None` meaning "the value
+/// of the case's parameters" (so a per-case `params.k_c` reaches layers that do not set it).
+pub type LayerTemplate = [Option<f64>; 8];
+
+/// Resolves a template against a case's parameters: no layers is the homogeneous formation.
+pub fn resolve(template: &[LayerTemplate], params: &Params) -> Formation {
+    if template.is_empty() {
+        return Formation::Homogeneous;
+    }
+    let layers = template
+        .iter()
+        .map(|t| {
+            let mut layer = Layer::from_params(params, t[0].unwrap_or(f64::NAN));
+            for ((_, slot), v) in layer.fields_mut().into_iter().zip(t) {
+                if let Some(v) = v {
+                    *slot = *v;
+                }
+            }
+            layer
+        })
+        .collect();
+    Formation::Layered { layers }
+}
+
 /// The formation the bit drills.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub enum Formation {
@@ -143,7 +167,7 @@ impl Formation {
                 layer: 0,
                 field: "thickness",
                 value: f64::NAN,
-                allowed: "at least one layer",
+                allowed: "at least one layer".into(),
             });
         }
         for (k, layer) in layers.iter().enumerate() {
@@ -152,24 +176,28 @@ impl Formation {
                     layer: k,
                     field: "thickness",
                     value: layer.thickness,
-                    allowed: "> 0 (may be infinite)",
+                    allowed: "> 0 (may be infinite)".into(),
                 });
             }
             let mut q = *p;
             layer.apply_to(&mut q);
             match q.validate() {
                 Ok(()) => {}
-                Err(ModelError::InvalidParameter {
-                    field,
-                    value,
-                    allowed,
-                }) if LAYER_FIELDS.contains(&field) => {
-                    return Err(ModelError::InvalidLayer {
-                        layer: k,
-                        field,
-                        value,
-                        allowed,
-                    })
+                Err(ModelError::InvalidConfig(e)) => {
+                    return Err(
+                        match LAYER_FIELDS
+                            .iter()
+                            .find(|f| e.key.strip_prefix("params.") == Some(**f))
+                        {
+                            Some(field) => ModelError::InvalidLayer {
+                                layer: k,
+                                field,
+                                value: e.number.unwrap_or(f64::NAN),
+                                allowed: e.allowed,
+                            },
+                            None => ModelError::InvalidConfig(e),
+                        },
+                    )
                 }
                 Err(e) => return Err(e),
             }
@@ -284,7 +312,7 @@ mod tests {
                 layer: 1,
                 field: "k_c",
                 value: -1.0,
-                allowed: "> 0"
+                allowed: ">= 10000 N/m".into()
             }
         );
         assert!(e.to_string().contains("layer 1"), "{e}");

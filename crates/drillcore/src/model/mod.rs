@@ -28,6 +28,7 @@ pub mod wall;
 
 use thiserror::Error;
 
+use crate::config::{ConfigError, RunConfig};
 use crate::integrate::SolveError;
 
 pub use bit::TobModel;
@@ -51,16 +52,10 @@ pub use state::{to_internal, to_public, State, PUBLIC_NAMES};
 /// Errors of the drillstring model.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum ModelError {
-    /// A [`Params`] field is outside its allowed range.
-    #[error("invalid parameter `{field}` = {value}: must be {allowed}")]
-    InvalidParameter {
-        /// Field name, as spelled in [`Params`].
-        field: &'static str,
-        /// The rejected value.
-        value: f64,
-        /// The allowed range, in words.
-        allowed: &'static str,
-    },
+    /// A [`Params`] field is outside its allowed range, or the parameters are inconsistent
+    /// (the checks of the configuration schema, [`crate::config::check_params`]).
+    #[error(transparent)]
+    InvalidConfig(#[from] ConfigError),
     /// A [`ModelOptions`] field is outside its allowed range.
     #[error("invalid option `{field}` = {value}: must be {allowed}")]
     InvalidOption {
@@ -81,7 +76,7 @@ pub enum ModelError {
         /// The rejected value.
         value: f64,
         /// The allowed range, in words.
-        allowed: &'static str,
+        allowed: String,
     },
     /// An observer matrix or gain of [`ObserverController`] is rejected.
     #[error(transparent)]
@@ -106,7 +101,7 @@ impl ModelError {
     pub fn kind(&self) -> &'static str {
         use crate::integrate::SolveError as S;
         match self {
-            ModelError::InvalidParameter { .. }
+            ModelError::InvalidConfig(_)
             | ModelError::InvalidOption { .. }
             | ModelError::InvalidLayer { .. }
             | ModelError::InvalidObserver(_) => "invalid_config",
@@ -215,7 +210,7 @@ pub struct ModelOptions {
     pub initial: InitialConditions,
     /// End time, s (> 0). Default 30.
     pub t_end: f64,
-    /// Output grid spacing, s (> 0). Default 1e-2.
+    /// Output grid spacing, s (> 0). Default 1e-3.
     pub output_dt: f64,
     /// Relative tolerance. Default 1e-6.
     pub rtol: f64,
@@ -230,23 +225,9 @@ pub struct ModelOptions {
 }
 
 impl Default for ModelOptions {
+    /// The options of [`RunConfig::default`] (the one place defaults are written).
     fn default() -> Self {
-        Self {
-            controller: Controller::OpenLoop,
-            tob_model: TobModel::RadiusScaled,
-            wall_model: WallModel::Impact,
-            elastic_moment: true,
-            bit_contact: true,
-            contact: ContactOptions::default(),
-            initial: InitialConditions::default(),
-            t_end: 30.0,
-            output_dt: 1e-2,
-            rtol: 1e-6,
-            atol: 1e-9,
-            max_step: 0.05,
-            event_samples: 4,
-            max_steps: 10_000_000,
-        }
+        RunConfig::default().model_options()
     }
 }
 

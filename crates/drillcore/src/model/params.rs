@@ -140,172 +140,12 @@ impl Params {
         }
     }
 
-    /// All fields with their names, in declaration order (used by validation and bindings).
-    pub fn fields(&self) -> [(&'static str, f64); 37] {
-        let mut copy = *self;
-        copy.fields_mut().map(|(name, v)| (name, *v))
-    }
-
-    /// All fields by name, mutable, in declaration order (bindings set parameters by name).
-    pub fn fields_mut(&mut self) -> [(&'static str, &mut f64); 37] {
-        [
-            ("young_modulus", &mut self.young_modulus),
-            ("poisson_ratio", &mut self.poisson_ratio),
-            ("rho", &mut self.rho),
-            ("d_o", &mut self.d_o),
-            ("d_i", &mut self.d_i),
-            ("e_0", &mut self.e_0),
-            ("l_1", &mut self.l_1),
-            ("l_2", &mut self.l_2),
-            ("l_3", &mut self.l_3),
-            ("dbar_o", &mut self.dbar_o),
-            ("dbar_i", &mut self.dbar_i),
-            ("c_a", &mut self.c_a),
-            ("rho_f", &mut self.rho_f),
-            ("drag_coefficient", &mut self.drag_coefficient),
-            ("added_mass_coefficient", &mut self.added_mass_coefficient),
-            ("mu_f", &mut self.mu_f),
-            ("d_h", &mut self.d_h),
-            ("j_rt", &mut self.j_rt),
-            ("j_m", &mut self.j_m),
-            ("c_rt", &mut self.c_rt),
-            ("n", &mut self.n),
-            ("r_m", &mut self.r_m),
-            ("l_m", &mut self.l_m),
-            ("k_m", &mut self.k_m),
-            ("f_0", &mut self.f_0),
-            ("k_c", &mut self.k_c),
-            ("s_0", &mut self.s_0),
-            ("mu", &mut self.mu),
-            ("zeta", &mut self.zeta),
-            ("alpha_1", &mut self.alpha_1),
-            ("alpha_2", &mut self.alpha_2),
-            ("c_1", &mut self.c_1),
-            ("c_2", &mut self.c_2),
-            ("n_b", &mut self.n_b),
-            ("omega_d", &mut self.omega_d),
-            ("restitution", &mut self.restitution),
-            ("mu_w", &mut self.mu_w),
-        ]
-    }
-
-    /// Checks every field against its allowed range (see the field docs); the error names the
-    /// first offending field, its value and the allowed range.
+    /// Checks every field against its range in the configuration schema and the relations
+    /// between them ([`crate::config::check_params`]); the error names the first offending
+    /// field, its value and the allowed range.
     pub fn validate(&self) -> Result<(), ModelError> {
-        fn bad(field: &'static str, value: f64, allowed: &'static str) -> ModelError {
-            ModelError::InvalidParameter {
-                field,
-                value,
-                allowed,
-            }
-        }
-        for (field, value) in self.fields() {
-            if !value.is_finite() {
-                return Err(bad(field, value, "a finite number"));
-            }
-        }
-        let positive: [(&'static str, f64); 16] = [
-            ("young_modulus", self.young_modulus),
-            ("rho", self.rho),
-            ("d_o", self.d_o),
-            ("l_1", self.l_1),
-            ("l_2", self.l_2),
-            ("l_3", self.l_3),
-            ("dbar_o", self.dbar_o),
-            ("d_h", self.d_h),
-            ("n", self.n),
-            ("l_m", self.l_m),
-            ("k_m", self.k_m),
-            ("f_0", self.f_0),
-            ("k_c", self.k_c),
-            ("n_b", self.n_b),
-            ("omega_d", self.omega_d),
-            ("j_rt", self.j_rt + self.j_m.max(0.0) * self.n * self.n),
-        ];
-        for (field, value) in positive {
-            if value <= 0.0 {
-                let allowed = if field == "j_rt" {
-                    "such that j_rt + n² j_m > 0"
-                } else {
-                    "> 0"
-                };
-                return Err(bad(field, value, allowed));
-            }
-        }
-        let non_negative: [(&'static str, f64); 17] = [
-            ("d_i", self.d_i),
-            ("dbar_i", self.dbar_i),
-            ("e_0", self.e_0),
-            ("c_a", self.c_a),
-            ("rho_f", self.rho_f),
-            ("drag_coefficient", self.drag_coefficient),
-            ("added_mass_coefficient", self.added_mass_coefficient),
-            ("mu_f", self.mu_f),
-            ("j_rt", self.j_rt),
-            ("j_m", self.j_m),
-            ("c_rt", self.c_rt),
-            ("r_m", self.r_m),
-            ("s_0", self.s_0),
-            ("mu", self.mu),
-            ("zeta", self.zeta),
-            ("alpha_1", self.alpha_1),
-            ("alpha_2", self.alpha_2),
-        ];
-        for (field, value) in non_negative {
-            if value < 0.0 {
-                return Err(bad(field, value, ">= 0"));
-            }
-        }
-        if self.mu_w < 0.0 {
-            return Err(bad("mu_w", self.mu_w, ">= 0"));
-        }
-        if !(self.poisson_ratio > -1.0 && self.poisson_ratio < 0.5) {
-            return Err(bad("poisson_ratio", self.poisson_ratio, "in (-1, 0.5)"));
-        }
-        if self.d_i >= self.d_o {
-            return Err(bad("d_i", self.d_i, "< d_o (inside collar diameter)"));
-        }
-        if self.d_o >= self.d_h {
-            return Err(bad(
-                "d_o",
-                self.d_o,
-                "< d_h (collar must fit in the borehole)",
-            ));
-        }
-        if self.dbar_i >= self.dbar_o {
-            return Err(bad(
-                "dbar_i",
-                self.dbar_i,
-                "< dbar_o (inside drill pipe diameter)",
-            ));
-        }
-        if !(0.0..=1.0).contains(&self.restitution) {
-            return Err(bad("restitution", self.restitution, "in [0, 1]"));
-        }
-        if self.e_0 >= 0.5 * self.d_o {
-            return Err(bad(
-                "e_0",
-                self.e_0,
-                "< d_o / 2 (mass centre inside the collar)",
-            ));
-        }
-        let rop = self.rop();
-        if rop.is_nan() || rop <= 0.0 {
-            return Err(bad(
-                "c_2",
-                self.c_2,
-                "such that ROP = c_1 F_0 sqrt(omega_d) + c_2 > 0 (Eq. 13)",
-            ));
-        }
-        let d = Derived::new(self);
-        if d.k_0.is_nan() || d.k_0 <= 0.0 {
-            return Err(bad(
-                "young_modulus",
-                self.young_modulus,
-                "such that k(0, 0) > 0",
-            ));
-        }
-        Ok(())
+        crate::config::check_params(self)
+            .map_err(|e| ModelError::InvalidConfig(e.with_prefix("params")))
     }
 
     /// Rate of penetration, Eq. 13: ROP = c_1 F_0 sqrt(ω_d) + c_2, m/s (F_0 in N).
@@ -429,6 +269,36 @@ impl Derived {
         }
     }
 
+    /// Every quantity by its name (the field name), in declaration order: the one spelling
+    /// the bindings export.
+    pub fn named(&self) -> [(&'static str, f64); 23] {
+        [
+            ("i_a", self.i_a),
+            ("i_p", self.i_p),
+            ("shear_modulus", self.shear_modulus),
+            ("j", self.j),
+            ("m", self.m),
+            ("m_f", self.m_f),
+            ("m_lat", self.m_lat),
+            ("k_0", self.k_0),
+            ("k_tob", self.k_tob),
+            ("k_wob", self.k_wob),
+            ("k_t", self.k_t),
+            ("c_h", self.c_h),
+            ("c_v", self.c_v),
+            ("m_a", self.m_a),
+            ("k_a", self.k_a),
+            ("clearance", self.clearance),
+            ("r_collar", self.r_collar),
+            ("r_h", self.r_h),
+            ("rop", self.rop),
+            ("delta_c", self.delta_c),
+            ("tob_cutting", self.tob_cutting),
+            ("j_drive", self.j_drive),
+            ("n_k_m", self.n_k_m),
+        ]
+    }
+
     /// Bending stiffness k(F, T) of (A.4) at WOB `wob` (N) and TOB `tob` (N m), N/m.
     #[inline]
     pub fn bending_stiffness(&self, wob: f64, tob: f64) -> f64 {
@@ -459,6 +329,18 @@ pub struct CriticalFrequencies {
     pub axial_in_contact: f64,
 }
 
+impl CriticalFrequencies {
+    /// The frequencies by their exported names (`omega_axial`, …, `omega_axial_contact`).
+    pub fn named(&self) -> [(&'static str, f64); 4] {
+        [
+            ("omega_axial", self.axial),
+            ("omega_torsional", self.torsional),
+            ("omega_whirl", self.whirl),
+            ("omega_axial_contact", self.axial_in_contact),
+        ]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -476,57 +358,29 @@ mod tests {
 
     #[test]
     fn each_nonfinite_field_is_named() {
-        let p = Params::table1();
-        for (i, (name, _)) in p.fields().iter().enumerate() {
-            let mut q = p;
-            set_field(&mut q, i, f64::NAN);
-            match q.validate() {
-                Err(ModelError::InvalidParameter { field, .. }) => assert_eq!(field, *name),
-                other => panic!("{name}: {other:?}"),
+        use crate::config::{schema, Kind, RunConfig};
+        for field in schema::section_fields("params") {
+            let Kind::Real { set, .. } = field.kind else {
+                panic!("{} is not real", field.name)
+            };
+            let mut cfg = RunConfig::default();
+            set(&mut cfg, f64::NAN);
+            match cfg.params.validate() {
+                Err(ModelError::InvalidConfig(e)) => assert_eq!(e.key, field.key()),
+                other => panic!("{}: {other:?}", field.name),
             }
         }
     }
 
-    fn set_field(p: &mut Params, i: usize, v: f64) {
-        let fields: [&mut f64; 37] = [
-            &mut p.young_modulus,
-            &mut p.poisson_ratio,
-            &mut p.rho,
-            &mut p.d_o,
-            &mut p.d_i,
-            &mut p.e_0,
-            &mut p.l_1,
-            &mut p.l_2,
-            &mut p.l_3,
-            &mut p.dbar_o,
-            &mut p.dbar_i,
-            &mut p.c_a,
-            &mut p.rho_f,
-            &mut p.drag_coefficient,
-            &mut p.added_mass_coefficient,
-            &mut p.mu_f,
-            &mut p.d_h,
-            &mut p.j_rt,
-            &mut p.j_m,
-            &mut p.c_rt,
-            &mut p.n,
-            &mut p.r_m,
-            &mut p.l_m,
-            &mut p.k_m,
-            &mut p.f_0,
-            &mut p.k_c,
-            &mut p.s_0,
-            &mut p.mu,
-            &mut p.zeta,
-            &mut p.alpha_1,
-            &mut p.alpha_2,
-            &mut p.c_1,
-            &mut p.c_2,
-            &mut p.n_b,
-            &mut p.omega_d,
-            &mut p.restitution,
-            &mut p.mu_w,
-        ];
-        *fields.into_iter().nth(i).unwrap() = v;
+    #[test]
+    fn derived_names_are_unique() {
+        let p = Params::table1();
+        let d = p.derived();
+        let mut names: Vec<&str> = d.named().iter().map(|(n, _)| *n).collect();
+        names.extend(d.critical_frequencies(&p).named().iter().map(|(n, _)| *n));
+        let n = names.len();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), n);
     }
 }

@@ -690,6 +690,33 @@ pub struct Summary {
     pub wall_contact_fraction: f64,
 }
 
+impl Summary {
+    /// The float metrics by name, in declaration order (the one list the bindings export).
+    pub fn floats(&self) -> [(&'static str, f64); 11] {
+        [
+            ("peak_bit_speed", self.peak_bit_speed),
+            ("min_bit_speed", self.min_bit_speed),
+            ("stick_fraction", self.stick_fraction),
+            ("off_bottom_fraction", self.off_bottom_fraction),
+            ("peak_lateral", self.peak_lateral),
+            ("rms_top_torque", self.rms_top_torque),
+            ("peak_top_torque", self.peak_top_torque),
+            ("mean_wob_last_half", self.mean_wob_last_half),
+            ("mean_bit_speed_last_half", self.mean_bit_speed_last_half),
+            ("max_table_speed_deviation", self.max_table_speed_deviation),
+            ("wall_contact_fraction", self.wall_contact_fraction),
+        ]
+    }
+
+    /// The count metrics by name.
+    pub fn counts(&self) -> [(&'static str, usize); 2] {
+        [
+            ("n_impacts", self.n_impacts),
+            ("n_lift_offs", self.n_lift_offs),
+        ]
+    }
+}
+
 /// The result of [`simulate`].
 ///
 /// While integrating, a run stores per output time only the internal state and the wall mode
@@ -929,6 +956,36 @@ pub struct RunSummary {
     pub t_reached: f64,
     /// `None` if the run reached `t_end`; otherwise why and when it stopped.
     pub failure: Option<ModelError>,
+}
+
+impl RunSummary {
+    /// The float columns of a batch result: the summary's floats, `f_bar` and `t_reached`.
+    pub fn float_columns(&self) -> [(&'static str, f64); 13] {
+        let f = self.summary.floats();
+        std::array::from_fn(|i| match i {
+            11 => ("f_bar", self.f_bar),
+            12 => ("t_reached", self.t_reached),
+            _ => f[i],
+        })
+    }
+
+    /// The integer columns of a batch result: the summary's counts, the event counts, the
+    /// final layer and the integrator statistics.
+    pub fn count_columns(&self) -> [(&'static str, usize); 10] {
+        let [impacts, lift_offs] = self.summary.counts();
+        [
+            impacts,
+            lift_offs,
+            ("n_touch_downs", self.counts.touch_downs),
+            ("n_contact_mode_changes", self.counts.contact_modes),
+            ("final_layer", self.final_layer),
+            ("n_rhs", self.stats.n_rhs),
+            ("n_accepted", self.stats.n_accepted),
+            ("n_rejected", self.stats.n_rejected),
+            ("n_events", self.stats.n_events),
+            ("frictionless_fallbacks", self.frictionless_fallbacks),
+        ]
+    }
 }
 
 /// Runs `formation` like [`simulate_formation`] but keeps only the summary ([`RunSummary`]).

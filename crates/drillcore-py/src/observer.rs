@@ -1,0 +1,96 @@
+//! The observer dict of `simulate(config, observer)` → the core's [`ObserverController`].
+
+use drillcore::config::ConfigError;
+use drillcore::model::observer::{matrix_from_row_major, N_MEAS, N_OBS};
+use drillcore::model::{ModelError, ObserverController, ObserverError, ObserverStart};
+use numpy::{PyArrayDyn, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString};
+
+use crate::convert::{config_err, model_err};
+
+/// Keys of the observer dict.
+const KEYS: [&str; 6] = ["A", "B", "C", "L", "w", "z0"];
+
+/// `{A (6, 6), B (6,), C (4, 6), L (6, 4), w (6,), z0 (6,) optional}` (arrays or nested
+/// sequences) with the gains `k` acting on the estimate. Without `z0` the observer starts
+/// from the off-bottom steady state. Errors name `observer.<key>`.
+pub fn observer_config(obs: &Bound<'_, PyDict>, k: [f64; 5]) -> PyResult<ObserverController> {
+    let py = obs.py();
+    let bad = |key: &str, message: String| {
+        config_err(py, &ConfigError::value(key, message, KEYS.join(", ")))
+    };
+    for key in obs.keys() {
+        let name = key.str()?.to_string();
+        if !key.is_instance_of::<PyString>() || !KEYS.contains(&name.as_str()) {
+            let allowed = KEYS.join(", ");
+            return Err(bad(
+                &format!("observer.{name}"),
+                format!("unknown observer key {name:?}; allowed: {allowed}"),
+            ));
+        }
+    }
+    let numpy = py.import("numpy")?;
+    let array = |name: &'static str| -> PyResult<Option<(Vec<usize>, Vec<f64>)>> {
+        let Some(v) = obs.get_item(name)? else {
+            return Ok(None);
+        };
+        let key = format!("observer.{name}");
+        let type_error = || {
+            let e = ConfigError::type_error(
+                &key,
+                format!("{key} must be an array of real numbers"),
+                "an array of real numbers",
+            );
+            config_err(py, &e)
+        };
+        let arr = numpy
+            .call_method1("asarray", (v, "float64"))
+            .map_err(|_| type_error())?
+            .cast_into::<PyArrayDyn<f64>>()
+            .map_err(|_| type_error())?;
+        let ro = arr.readonly();
+        let view = ro.as_array();
+        Ok(Some((
+            view.shape().to_vec(),
+            view.iter().copied().collect(),
+        )))
+    };
+    let required = |name: &'static str| {
+        array(name)?.ok_or_else(|| {
+            bad(
+                &format!("observer.{name}"),
+                format!(
+                    "observer.{name} is missing; the observer dict needs A (6, 6), B (6,), \
+                     C (4, 6), L (6, 4) and w (6,) (Config.observer_arrays())"
+                ),
+            )
+        })
+    };
+    let err = |e: ObserverError| model_err(py, &ModelError::from(e));
+    let (s, v) = required("A")?;
+    let a = matrix_from_row_major::<N_OBS, N_OBS>("A", &s, &v).map_err(err)?;
+    let (s, v) = required("B")?;
+    let b = matrix_from_row_major::<N_OBS, 1>("B", &s, &v).map_err(err)?;
+    let (s, v) = required("C")?;
+    let c = matrix_from_row_major::<N_MEAS, N_OBS>("C", &s, &v).map_err(err)?;
+    let (s, v) = required("L")?;
+    let l = matrix_from_row_major::<N_OBS, N_MEAS>("L", &s, &v).map_err(err)?;
+    let (s, v) = required("w")?;
+    let w = matrix_from_row_major::<N_OBS, 1>("w", &s, &v).map_err(err)?;
+    let start = match array("z0")? {
+        None => ObserverStart::OffBottom,
+        Some((s, v)) => {
+            ObserverStart::Given(matrix_from_row_major::<N_OBS, 1>("z0", &s, &v).map_err(err)?)
+        }
+    };
+    Ok(ObserverController {
+        a,
+        b,
+        c,
+        l,
+        w,
+        k,
+        start,
+    })
+}

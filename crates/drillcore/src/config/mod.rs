@@ -1,0 +1,585 @@
+//! The run configuration: one schema for every parameter and option, validated once.
+//!
+//! A [`RunConfig`] is what a user configures — the Table 1 parameters and the `controller`,
+//! `wall`, `solver`, `run` and `model` sections of a TOML file — in SI units. Every key is a
+//! [`Field`] of [`schema::FIELDS`]: its symbol, unit, allowed range, unit-slip hint and doc are
+//! written there once, and its default is the value in [`RunConfig::default`] (the paper's
+//! Table 1, open loop, 30 s, outputs every millisecond). A value enters a configuration only
+//! through [`Field::assign`], so a TOML file, a Python dict and a per-case override of a study
+//! ([`crate::batch::Overrides`]) are checked by the same code and get the same message.
+//!
+//! ```
+//! use drillcore::config::{RunConfig, Value};
+//!
+//! let mut cfg = RunConfig::default();
+//! cfg.set("params.f_0", &Value::Real(120e3)).unwrap();
+//! let err = cfg.set("params.omega_d", &Value::Real(110.0)).unwrap_err();
+//! assert_eq!(err.key, "params.omega_d");
+//! assert!(err.message.contains("rad/s, not rpm"));
+//! ```
+//!
+//! [`RunConfig::model_options`] turns a configuration into the model's [`ModelOptions`].
+//! How to add a parameter or an option: `docs/configuration.md`.
+
+mod error;
+pub mod schema;
+pub mod text;
+#[cfg(feature = "toml")]
+mod toml_file;
+mod value;
+
+pub use error::{ConfigError, ErrorKind};
+pub use schema::{Field, Hint, Kind, Range, FIELDS, SECTIONS};
+pub use value::Value;
+
+use crate::model::{
+    ContactOptions, Controller, Derived, InitialConditions, ModelOptions, Params, TobModel,
+    WallModel, TABLE1_GAINS,
+};
+
+/// The control law of the motor voltage (the `controller.kind` key).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ControllerKind {
+    /// V_c = K_m n ω_d.
+    #[default]
+    OpenLoop,
+    /// Eq. 21 on the full state, gains `controller.gains`.
+    Lqr,
+    /// Eq. 21 on the estimate of a surface-measurement observer (its matrices are designed
+    /// from the parameters by the caller; [`crate::model::ObserverController`]).
+    LqrObserver,
+    /// PI on the table speed, `controller.kp`, `controller.ki`.
+    Pi,
+    /// PI plus top-torque feedback, `controller.kp`, `controller.ki`, `controller.kt`.
+    TorqueFeedback,
+}
+
+impl ControllerKind {
+    /// Every kind, in the order of [`ControllerKind::NAMES`].
+    pub const ALL: [ControllerKind; 5] = [
+        ControllerKind::OpenLoop,
+        ControllerKind::Lqr,
+        ControllerKind::LqrObserver,
+        ControllerKind::Pi,
+        ControllerKind::TorqueFeedback,
+    ];
+    /// The configuration names.
+    pub const NAMES: [&'static str; 5] =
+        ["open_loop", "lqr", "lqr_observer", "pi", "torque_feedback"];
+
+    /// The configuration name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+}
+
+/// The collar/borehole-wall model (the `wall.model` key).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum WallKind {
+    /// Rigid wall, impacts (Eqs. 15–17) and sustained contact.
+    #[default]
+    Impact,
+    /// Spring–dashpot wall `wall.k_w`, `wall.c_w`, regularised friction `wall.v_eps`.
+    Compliant,
+    /// No wall (verification only).
+    None,
+}
+
+impl WallKind {
+    /// Every kind, in the order of [`WallKind::NAMES`].
+    pub const ALL: [WallKind; 3] = [WallKind::Impact, WallKind::Compliant, WallKind::None];
+    /// The configuration names.
+    pub const NAMES: [&'static str; 3] = ["impact", "compliant", "none"];
+}
+
+/// The reading of Eq. 11 (the `model.tob_model` key).
+pub type TobReading = TobModel;
+
+/// The `[controller]` section.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControllerSection {
+    /// The law.
+    pub kind: ControllerKind,
+    /// K_1..K_5 of Eq. 21 (`lqr`, `lqr_observer`).
+    pub gains: [f64; 5],
+    /// Proportional gain on the table speed, V s/rad (`pi`, `torque_feedback`).
+    pub kp: f64,
+    /// Integral gain on the table angle, V/rad (`pi`, `torque_feedback`).
+    pub ki: f64,
+    /// Gain on the top torque, V/(N m) (`torque_feedback`).
+    pub kt: f64,
+}
+
+/// The `[wall]` section.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallSection {
+    /// The wall model.
+    pub model: WallKind,
+    /// Compliant wall stiffness, N/m.
+    pub k_w: f64,
+    /// Compliant wall damping, N s/m.
+    pub c_w: f64,
+    /// Compliant wall friction regularisation speed, m/s.
+    pub v_eps: f64,
+    /// Impact wall: approach speed below which contact is sustained, m/s.
+    pub rest_threshold: f64,
+}
+
+/// The `[solver]` section.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverSection {
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance.
+    pub atol: f64,
+    /// Largest step, s.
+    pub max_step: f64,
+    /// Interior event-sampling points per step.
+    pub event_samples: usize,
+    /// Step budget.
+    pub max_steps: usize,
+}
+
+/// The `[run]` section.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunSection {
+    /// Simulated time, s.
+    pub t_end: f64,
+    /// Output interval, s.
+    pub dt: f64,
+    /// Initial lateral offset, m.
+    pub r0: f64,
+    /// Budget of output samples.
+    pub max_samples: usize,
+}
+
+/// The `[model]` section: the readings of the paper that are options (docs/model.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModelSection {
+    /// Reading of Eq. 11.
+    pub tob_model: TobModel,
+    /// Elastic moment about the mass centre in Eq. 3.
+    pub elastic_moment: bool,
+    /// Bit/formation contact.
+    pub bit_contact: bool,
+}
+
+/// A whole run configuration (Python's `drillstring.Config`), SI units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunConfig {
+    /// Table 1 parameters.
+    pub params: Params,
+    /// The control law.
+    pub controller: ControllerSection,
+    /// The wall model.
+    pub wall: WallSection,
+    /// Integrator settings.
+    pub solver: SolverSection,
+    /// Run length, output grid and initial offset.
+    pub run: RunSection,
+    /// Readings of the paper.
+    pub model: ModelSection,
+}
+
+impl Default for RunConfig {
+    /// The paper's Table 1 case, open loop, 30 s, outputs every millisecond.
+    fn default() -> Self {
+        Self {
+            params: Params::table1(),
+            controller: ControllerSection {
+                kind: ControllerKind::OpenLoop,
+                gains: TABLE1_GAINS,
+                kp: 50.0,
+                ki: 20.0,
+                kt: 0.05,
+            },
+            wall: WallSection {
+                model: WallKind::Impact,
+                k_w: 1e8,
+                c_w: 2.7e5,
+                v_eps: 1e-3,
+                rest_threshold: 1e-3,
+            },
+            solver: SolverSection {
+                rtol: 1e-6,
+                atol: 1e-9,
+                max_step: 0.05,
+                event_samples: 4,
+                max_steps: 10_000_000,
+            },
+            run: RunSection {
+                t_end: 30.0,
+                dt: 1e-3,
+                r0: 1e-3,
+                max_samples: 5_000_000,
+            },
+            model: ModelSection {
+                tob_model: TobModel::RadiusScaled,
+                elastic_moment: true,
+                bit_contact: true,
+            },
+        }
+    }
+}
+
+impl RunConfig {
+    /// The paper's Table 1 case with the controller `kind` at its default gains (`lqr`: the
+    /// Table 1 gains).
+    pub fn paper(kind: ControllerKind) -> Self {
+        let mut cfg = Self::default();
+        cfg.controller.kind = kind;
+        cfg
+    }
+
+    /// Sets one key (`params.f_0`, `controller.gains`) after checking the value against its
+    /// field. Cross-field relations are checked by [`RunConfig::validate`].
+    pub fn set(&mut self, key: &str, value: &Value) -> Result<(), ConfigError> {
+        let field = schema::field_of_key(key).ok_or_else(|| unknown_key(key))?;
+        field
+            .assign(self, value)
+            .map_err(|e| e.with_prefix(field.section))
+    }
+
+    /// The value of one key.
+    pub fn get(&self, key: &str) -> Result<Value, ConfigError> {
+        schema::field_of_key(key)
+            .map(|f| f.get(self))
+            .ok_or_else(|| unknown_key(key))
+    }
+
+    /// A configuration from flat dotted keys (`params.f_0`, `controller.kind`) in any order
+    /// (`controller.kind` is applied first, so the gains it uses are known); validated.
+    pub fn from_entries(entries: &[(String, Value)]) -> Result<Self, ConfigError> {
+        let mut cfg = Self::default();
+        let kind_first = entries
+            .iter()
+            .filter(|(k, _)| k == "controller.kind")
+            .chain(entries.iter().filter(|(k, _)| k != "controller.kind"));
+        for (key, value) in kind_first {
+            cfg.set(key, value)?;
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// A configuration from a table laid out as the TOML file (sections of keys); missing
+    /// keys take their defaults. Validated: fields, then relations.
+    pub fn from_table(table: &[(String, Value)]) -> Result<Self, ConfigError> {
+        for (key, _) in table {
+            if !SECTIONS.contains(&key.as_str()) {
+                return Err(unknown(key, "", &SECTIONS));
+            }
+        }
+        let mut cfg = Self::default();
+        for section in SECTIONS {
+            let Some((_, value)) = table.iter().find(|(k, _)| k == section) else {
+                continue;
+            };
+            let Value::Table(entries) = value else {
+                return Err(ConfigError::type_error(
+                    section,
+                    format!(
+                        "[{section}] must be a table, got {} {}",
+                        value.type_name(),
+                        value.repr()
+                    ),
+                    "a table",
+                ));
+            };
+            cfg.assign_section(section, entries)?;
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Assigns the entries of one section (errors name the key with its section; unused
+    /// controller gains are errors) and checks the section's own relations.
+    pub fn assign_section(
+        &mut self,
+        section: &str,
+        entries: &[(String, Value)],
+    ) -> Result<(), ConfigError> {
+        let names: Vec<&str> = schema::section_fields(section).map(|f| f.name).collect();
+        if names.is_empty() {
+            return Err(unknown(section, "", &SECTIONS));
+        }
+        for (key, _) in entries {
+            if !names.contains(&key.as_str()) {
+                return Err(unknown(key, section, &names));
+            }
+        }
+        for field in schema::section_fields(section) {
+            if let Some((_, v)) = entries.iter().find(|(k, _)| k == field.name) {
+                field.assign(self, v).map_err(|e| e.with_prefix(section))?;
+            }
+        }
+        self.check_section(section)
+            .map_err(|e| e.with_prefix(section))
+    }
+
+    /// The relations within one section (keys relative to it).
+    pub fn check_section(&self, section: &str) -> Result<(), ConfigError> {
+        match section {
+            "params" => check_params(&self.params),
+            "run" => {
+                let r = &self.run;
+                if r.dt > r.t_end {
+                    let allowed = format!("(0, {}] s", text::g(r.t_end));
+                    return Err(ConfigError::out_of_range("dt", r.dt, allowed, None));
+                }
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// The section as a table of its keys, those the configuration uses (a saved and
+    /// reloaded configuration is identical).
+    pub fn section_table(&self, section: &str) -> Vec<(String, Value)> {
+        schema::section_fields(section)
+            .filter(|f| f.is_used(self))
+            .map(|f| (f.name.to_string(), f.get(self)))
+            .collect()
+    }
+
+    /// The whole configuration as a table laid out as the TOML file.
+    pub fn to_table(&self) -> Vec<(String, Value)> {
+        SECTIONS
+            .iter()
+            .map(|s| (s.to_string(), Value::Table(self.section_table(s))))
+            .collect()
+    }
+
+    /// Checks the relations between fields: those of each section, the initial offset
+    /// inside the clearance and the output grid within its budget.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for section in SECTIONS {
+            self.check_section(section)
+                .map_err(|e| e.with_prefix(section))?;
+        }
+        let clearance = 0.5 * (self.params.d_h - self.params.d_o);
+        let r = &self.run;
+        if r.r0 >= clearance {
+            let allowed = format!("[0, {}) m", text::g(clearance));
+            let mut e = ConfigError::out_of_range("run.r0", r.r0, allowed.clone(), None);
+            e.message = format!(
+                "run.r0 = {} is out of range: allowed {allowed}, below the radial clearance \
+                 (d_h - d_o) / 2",
+                text::repr(r.r0)
+            );
+            return Err(e);
+        }
+        let samples = (r.t_end / r.dt).floor() + 1.0;
+        if samples > r.max_samples as f64 {
+            let mut e = ConfigError::value(
+                "run.dt",
+                format!(
+                    "run.t_end = {} s with run.dt = {} s gives {} output samples (about {} \
+                     bytes stored), above the budget run.max_samples = {}: raise run.dt or \
+                     run.max_samples, or shorten run.t_end",
+                    text::g(r.t_end),
+                    text::g(r.dt),
+                    text::g(samples),
+                    text::g(samples * BYTES_PER_SAMPLE),
+                    r.max_samples
+                ),
+                format!(
+                    ">= {} s",
+                    text::g(r.t_end / (r.max_samples as f64 - 1.0).max(1.0))
+                ),
+            );
+            e.number = Some(r.dt);
+            e.value = Some(text::repr(r.dt));
+            return Err(e);
+        }
+        Ok(())
+    }
+
+    /// The motor voltage law; for `lqr_observer` the law is applied to the observer's
+    /// estimate, so this is the open loop and [`RunConfig::observer_gains`] holds the gains.
+    pub fn controller_law(&self) -> Controller {
+        let c = &self.controller;
+        match c.kind {
+            ControllerKind::OpenLoop | ControllerKind::LqrObserver => Controller::OpenLoop,
+            ControllerKind::Lqr => Controller::StateFeedback { k: c.gains },
+            ControllerKind::Pi => Controller::Pi { kp: c.kp, ki: c.ki },
+            ControllerKind::TorqueFeedback => Controller::TorqueFeedback {
+                kp: c.kp,
+                ki: c.ki,
+                kt: c.kt,
+            },
+        }
+    }
+
+    /// The Eq. 21 gains acting on the observer's estimate (`lqr_observer` only).
+    pub fn observer_gains(&self) -> Option<[f64; 5]> {
+        (self.controller.kind == ControllerKind::LqrObserver).then_some(self.controller.gains)
+    }
+
+    /// The gains K_1..K_5 for which Eq. 21 is this controller's law: the gains for `lqr` and
+    /// `lqr_observer`, zero for `open_loop`, (0, k_i, k_p, 0, 0) for `pi` and
+    /// (−k_t k_T, k_i, k_p, 0, 0) for `torque_feedback` (k_T (φ_rt − φ) = −k_T z_1).
+    pub fn equivalent_gains(&self) -> [f64; 5] {
+        let c = &self.controller;
+        match c.kind {
+            ControllerKind::Lqr | ControllerKind::LqrObserver => c.gains,
+            ControllerKind::OpenLoop => [0.0; 5],
+            ControllerKind::Pi => [0.0, c.ki, c.kp, 0.0, 0.0],
+            ControllerKind::TorqueFeedback => {
+                [-c.kt * Derived::new(&self.params).k_t, c.ki, c.kp, 0.0, 0.0]
+            }
+        }
+    }
+
+    /// The model's run options for this configuration.
+    pub fn model_options(&self) -> ModelOptions {
+        let w = &self.wall;
+        let s = &self.solver;
+        ModelOptions {
+            controller: self.controller_law(),
+            tob_model: self.model.tob_model,
+            wall_model: match w.model {
+                WallKind::Impact => WallModel::Impact,
+                WallKind::Compliant => WallModel::Compliant {
+                    k_w: w.k_w,
+                    c_w: w.c_w,
+                    v_eps: w.v_eps,
+                },
+                WallKind::None => WallModel::None,
+            },
+            elastic_moment: self.model.elastic_moment,
+            bit_contact: self.model.bit_contact,
+            contact: ContactOptions {
+                sticking_velocity: w.rest_threshold,
+                ..ContactOptions::default()
+            },
+            initial: InitialConditions {
+                r: self.run.r0,
+                ..InitialConditions::default()
+            },
+            t_end: self.run.t_end,
+            output_dt: self.run.dt,
+            rtol: s.rtol,
+            atol: s.atol,
+            max_step: s.max_step,
+            event_samples: s.event_samples,
+            max_steps: s.max_steps,
+        }
+    }
+}
+
+/// Memory of one stored output sample of a single run (states, signals, mode), bytes.
+pub const BYTES_PER_SAMPLE: f64 = 420.0;
+
+/// Checks the Table 1 parameters: every field against its range in the schema, then the
+/// relations d_i < d_o < d_h, d̄_i < d̄_o, e_0 < d_o / 2, ROP > 0 (Eq. 13) and finite
+/// Appendix A quantities. Keys are relative (`f_0`).
+pub fn check_params(p: &Params) -> Result<(), ConfigError> {
+    let mut copy = RunConfig {
+        params: *p,
+        ..RunConfig::default()
+    };
+    for field in schema::section_fields("params") {
+        let v = field.get(&copy);
+        field.assign(&mut copy, &v)?;
+    }
+    let rel =
+        |name: &str, v: f64, allowed: String| ConfigError::out_of_range(name, v, allowed, None);
+    if p.d_i >= p.d_o {
+        return Err(rel("d_i", p.d_i, format!("< d_o = {} m", text::g(p.d_o))));
+    }
+    if p.d_o >= p.d_h {
+        return Err(rel("d_h", p.d_h, format!("> d_o = {} m", text::g(p.d_o))));
+    }
+    if p.dbar_i >= p.dbar_o {
+        return Err(rel(
+            "dbar_i",
+            p.dbar_i,
+            format!("< dbar_o = {} m", text::g(p.dbar_o)),
+        ));
+    }
+    if p.e_0 >= 0.5 * p.d_o {
+        let allowed = format!(
+            "< d_o / 2 = {} m (mass centre inside the collar)",
+            text::g(0.5 * p.d_o)
+        );
+        return Err(rel("e_0", p.e_0, allowed));
+    }
+    let rop = p.rop();
+    if !(rop > 0.0 && rop.is_finite()) {
+        let mut e = ConfigError::value(
+            "c_2",
+            format!(
+                "ROP = c_1 F_0 sqrt(omega_d) + c_2 = {} m/s (Eq. 13) with c_1 = {}, f_0 = {} N, \
+                 omega_d = {} rad/s, c_2 = {}: allowed 0 < ROP < inf m/s",
+                text::g_prec(rop, 4),
+                text::g(p.c_1),
+                text::g(p.f_0),
+                text::g(p.omega_d),
+                text::g(p.c_2)
+            ),
+            "ROP > 0 m/s",
+        );
+        e.number = Some(rop);
+        e.value = Some(text::repr(rop));
+        return Err(e);
+    }
+    let d = Derived::new(p);
+    let c = d.critical_frequencies(p);
+    for (name, v) in d.named().into_iter().chain(c.named()) {
+        if !v.is_finite() {
+            let mut e = ConfigError::value(
+                name,
+                format!(
+                    "the derived quantity {name} = {} (Appendix A) is not finite: some \
+                     parameters are far outside any real drillstring",
+                    text::repr(v)
+                ),
+                "finite derived quantities",
+            );
+            e.number = Some(v);
+            return Err(e);
+        }
+    }
+    Ok(())
+}
+
+fn unknown_key(key: &str) -> ConfigError {
+    match key.split_once('.') {
+        Some((section, name)) if SECTIONS.contains(&section) => {
+            let names: Vec<&str> = schema::section_fields(section).map(|f| f.name).collect();
+            unknown(name, section, &names)
+        }
+        _ => {
+            let keys: Vec<String> = FIELDS.iter().map(Field::key).collect();
+            let keys: Vec<&str> = keys.iter().map(String::as_str).collect();
+            unknown(key, "", &keys)
+        }
+    }
+}
+
+/// `unknown key 'params.f0'. Did you mean 'f_0'? Allowed keys in [params]: …`.
+fn unknown(key: &str, section: &str, allowed: &[&str]) -> ConfigError {
+    let full = if section.is_empty() {
+        key.to_string()
+    } else {
+        format!("{section}.{key}")
+    };
+    let hint = text::closest(key, allowed)
+        .map(|c| format!(" Did you mean {}?", text::quote(c, 80)))
+        .unwrap_or_default();
+    let place = if section.is_empty() {
+        String::new()
+    } else {
+        format!(" in [{section}]")
+    };
+    let list = allowed.join(", ");
+    ConfigError::value(
+        &full,
+        format!(
+            "unknown key {}.{hint} Allowed keys{place}: {list}",
+            text::quote(&full, 80)
+        ),
+        list,
+    )
+}
