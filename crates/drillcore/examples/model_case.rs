@@ -1,9 +1,11 @@
 //! Runs one configurable case and prints the summary and the event counts.
 //!
 //! `cargo run --release -p drillcore --example model_case -- omega_d=6.5 e_0=0.03 controller=closed t_end=30`
+//! (`tob=literal|flat_bit|<friction arm in m>`, `drag=radius`)
 
 use drillcore::model::{
-    simulate, ContactMode, Controller, ModelEvent, ModelOptions, Params, WallModel,
+    simulate, ContactMode, Controller, DragLength, ModelEvent, ModelOptions, Params, TobModel,
+    WallModel,
 };
 
 fn main() {
@@ -25,8 +27,17 @@ fn main() {
             "phi0" => o.initial.phi = x,
             "theta0" => o.initial.theta = x,
             "tob" => {
-                if v == "literal" {
-                    o.tob_model = drillcore::model::TobModel::Literal;
+                o.tob_model = match v {
+                    "literal" => TobModel::Literal,
+                    "flat_bit" => TobModel::FlatBit,
+                    "radius_scaled" => TobModel::RadiusScaled,
+                    arm => TobModel::Arm(arm.parse().expect("tob=<arm in m>")),
+                }
+            }
+            "drag" => {
+                o.drag_length = match v {
+                    "radius" => DragLength::Radius,
+                    _ => DragLength::Diameter,
                 }
             }
             "atol" => o.atol = x,

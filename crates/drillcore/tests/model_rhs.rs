@@ -3,8 +3,8 @@
 //! constraint forces against the same equations with F_r, F_θ.
 
 use drillcore::model::{
-    accelerations, derivative, to_internal, Controller, Model, ModelOptions, Params, TobModel,
-    WallContact,
+    accelerations, derivative, to_internal, Controller, DragLength, Model, ModelOptions, Params,
+    TobModel, WallContact,
 };
 
 /// Small deterministic generator (xorshift64*), uniform in [0, 1).
@@ -27,6 +27,7 @@ fn polar_reference(
     p: &Params,
     elastic_moment: bool,
     tob_model: TobModel,
+    drag: DragLength,
     f_bar: f64,
     v_c: f64,
     s: &[f64; 11],
@@ -44,7 +45,11 @@ fn polar_reference(
     let m_f =
         PI * p.rho_f * (p.d_i.powi(2) + p.added_mass_coefficient * p.d_o.powi(2)) * p.l_1 / 8.0;
     let k_t = g_mod * i_p / p.l_3;
-    let c_h = 2.0 / (3.0 * PI) * p.rho_f * p.drag_coefficient * p.d_o * p.l_1;
+    let drag_length = match drag {
+        DragLength::Diameter => p.d_o,
+        DragLength::Radius => p.d_o / 2.0,
+    };
+    let c_h = 2.0 / (3.0 * PI) * p.rho_f * p.drag_coefficient * drag_length * p.l_1;
     let c_v = PI * p.mu_f * p.d_o.powi(3) * p.l_2 / (2.0 * (p.d_h - p.d_o));
     let area = PI * (p.dbar_o.powi(2) - p.dbar_i.powi(2));
     let m_a = 2.0 * (m + m_f) + p.rho * area * p.l_3 / 12.0;
@@ -60,6 +65,8 @@ fn polar_reference(
     let lever = match tob_model {
         TobModel::RadiusScaled => p.mu * r_h,
         TobModel::Literal => p.mu,
+        TobModel::FlatBit => p.mu * 2.0 * r_h / 3.0,
+        TobModel::Arm(a) => p.mu * a,
     };
     let tob = wob * (lever * f + p.zeta * (r_h * delta_c).sqrt());
     let k = p.young_modulus * i_a * PI.powi(4) / (2.0 * p.l_1.powi(3))
@@ -125,17 +132,36 @@ fn assert_close(a: &[f64; 11], b: &[f64; 11], rel: f64, what: &str) {
 fn derivative_matches_polar_reference_at_random_states() {
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
     let p = Params::table1();
-    for (elastic, tob_model, controller) in [
-        (true, TobModel::RadiusScaled, Controller::OpenLoop),
+    for (elastic, tob_model, drag, controller) in [
+        (
+            true,
+            TobModel::RadiusScaled,
+            DragLength::Diameter,
+            Controller::OpenLoop,
+        ),
         (
             false,
             TobModel::Literal,
+            DragLength::Diameter,
+            Controller::table1_state_feedback(),
+        ),
+        (
+            true,
+            TobModel::FlatBit,
+            DragLength::Radius,
+            Controller::OpenLoop,
+        ),
+        (
+            true,
+            TobModel::Arm(0.0762),
+            DragLength::Radius,
             Controller::table1_state_feedback(),
         ),
     ] {
         let opts = ModelOptions {
             elastic_moment: elastic,
             tob_model,
+            drag_length: drag,
             controller,
             ..Default::default()
         };
@@ -147,7 +173,8 @@ fn derivative_matches_polar_reference_at_random_states() {
             let y = to_internal(&s);
             let v_c = controller.voltage(&p, &model.derived, t, &y);
             let got = derivative(&p, &opts, t, &s).unwrap();
-            let want = polar_reference(&p, elastic, tob_model, model.f_bar, v_c, &s, 0.0, 0.0);
+            let want =
+                polar_reference(&p, elastic, tob_model, drag, model.f_bar, v_c, &s, 0.0, 0.0);
             assert_close(&got, &want, 1e-10, "free flight");
             if s[9] >= p.s_0 * s[4].sin() {
                 on += 1;
@@ -217,6 +244,7 @@ fn contact_forces_satisfy_eqs_1_to_3_and_the_constraints() {
             &p,
             true,
             TobModel::RadiusScaled,
+            DragLength::Diameter,
             model.f_bar,
             v_c,
             &s,

@@ -3,8 +3,9 @@
 
 use super::params::{Derived, Params};
 
-/// How the TOB of Eq. 11 is read (MODEL-NOTES).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+/// How the TOB of Eq. 11 is read (MODEL-NOTES): the length, the friction arm, that multiplies
+/// μ f(φ̇), which Eq. 11 does not print.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum TobModel {
     /// T = F [μ f(φ̇) r_h + ζ sqrt(r_h δ_c)]: the friction term scaled by the bit radius so that
     /// both terms are lengths (≈ 7.8 kN m at Table 1). The default.
@@ -12,6 +13,25 @@ pub enum TobModel {
     RadiusScaled,
     /// T = F [μ f(φ̇) + ζ sqrt(r_h δ_c)], the paper's formula as printed (≈ 35 kN m at Table 1).
     Literal,
+    /// T = F [μ f(φ̇) 2 r_h / 3 + ζ sqrt(r_h δ_c)]: the friction torque of a flat bit with a
+    /// uniform contact pressure, μ F d_h / 3 (≈ 5.2 kN m at Table 1).
+    FlatBit,
+    /// T = F [μ f(φ̇) a + ζ sqrt(r_h δ_c)] with the friction arm a given in metres (> 0, finite;
+    /// checked by [`ModelOptions::validate`](super::ModelOptions::validate) as `friction_arm`).
+    Arm(f64),
+}
+
+impl TobModel {
+    /// The friction arm of Eq. 11, m: r_h, 1 (literal: μ f(φ̇) taken as a length in metres),
+    /// 2 r_h / 3 or the given arm.
+    pub fn friction_arm(self, d: &Derived) -> f64 {
+        match self {
+            TobModel::RadiusScaled => d.r_h,
+            TobModel::Literal => 1.0,
+            TobModel::FlatBit => 2.0 * d.r_h / 3.0,
+            TobModel::Arm(a) => a,
+        }
+    }
 }
 
 /// Formation surface elevation s = s_0 sin(n_b φ), Eq. 10, m.
@@ -51,13 +71,12 @@ pub fn tanh(x: f64) -> f64 {
     }
 }
 
-/// The friction lever of Eq. 11 under `model`: μ r_h (radius-scaled) or μ (literal).
+/// The friction lever of Eq. 11 under `model`: μ times the friction arm
+/// ([`TobModel::friction_arm`]); μ r_h (radius-scaled), μ (literal), 2 μ r_h / 3 (flat bit) or
+/// μ a (given arm a).
 #[inline]
 pub fn friction_lever(p: &Params, d: &Derived, model: TobModel) -> f64 {
-    match model {
-        TobModel::RadiusScaled => p.mu * d.r_h,
-        TobModel::Literal => p.mu,
-    }
+    p.mu * model.friction_arm(d)
 }
 
 /// TOB of Eq. 11, N m: T = F [lever · f(φ̇) + ζ sqrt(r_h δ_c)], lever per [`TobModel`].
@@ -78,6 +97,16 @@ mod tests {
         assert!((t - 7.8e3).abs() < 0.1e3, "{t}");
         let t = tob(&p, &d, TobModel::Literal, p.f_0, p.omega_d);
         assert!((t - 35.4e3).abs() < 0.5e3, "{t}");
+        let flat = tob(&p, &d, TobModel::FlatBit, p.f_0, p.omega_d);
+        let cut = p.f_0 * d.tob_cutting;
+        let radius = tob(&p, &d, TobModel::RadiusScaled, p.f_0, p.omega_d);
+        // The friction part scales with the arm: 2/3 of the radius-scaled one.
+        assert!(
+            ((flat - cut) / (radius - cut) - 2.0 / 3.0).abs() < 1e-12,
+            "{flat}"
+        );
+        let arm = tob(&p, &d, TobModel::Arm(2.0 * d.r_h / 3.0), p.f_0, p.omega_d);
+        assert!((arm - flat).abs() < 1e-9 * flat, "{arm} {flat}");
     }
 
     #[test]

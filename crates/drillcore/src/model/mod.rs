@@ -37,7 +37,7 @@ pub use observer::{
     simulate_observed, simulate_observed_formation, ObservedDrillstring, ObserverController,
     ObserverError, ObserverStart,
 };
-pub use params::{CriticalFrequencies, Derived, Params};
+pub use params::{CriticalFrequencies, Derived, DragLength, Params};
 pub use rhs::{
     accelerations, accelerations_into, collar_kinetic_energy, total_energy, Forces, Rates,
     WallContact,
@@ -198,8 +198,10 @@ impl Default for InitialConditions {
 pub struct ModelOptions {
     /// Motor voltage law. Default [`Controller::OpenLoop`].
     pub controller: Controller,
-    /// Reading of Eq. 11. Default [`TobModel::RadiusScaled`].
+    /// Reading of Eq. 11 (the friction arm). Default [`TobModel::RadiusScaled`].
     pub tob_model: TobModel,
+    /// Reading of (A.6): the collar length of the drag c_h. Default [`DragLength::Diameter`].
+    pub drag_length: DragLength,
     /// Wall model. Default [`WallModel::Impact`].
     pub wall_model: WallModel,
     /// Include the moment of the elastic bending force about the mass centre,
@@ -234,6 +236,7 @@ impl Default for ModelOptions {
         Self {
             controller: Controller::OpenLoop,
             tob_model: TobModel::RadiusScaled,
+            drag_length: DragLength::Diameter,
             wall_model: WallModel::Impact,
             elastic_moment: true,
             bit_contact: true,
@@ -288,6 +291,11 @@ impl ModelOptions {
                 return Err(bad(field, value, allowed));
             }
         }
+        if let TobModel::Arm(a) = self.tob_model {
+            if !(a > 0.0 && a.is_finite()) {
+                return Err(bad("friction_arm", a, "> 0 (m)"));
+            }
+        }
         let c = &self.contact;
         if !(c.sticking_velocity >= 0.0 && c.sticking_velocity.is_finite()) {
             return Err(bad(
@@ -337,7 +345,7 @@ pub struct Model {
     pub options: ModelOptions,
     /// F̄ = k_a x(0) + F_0 (Eq. 8), N.
     pub f_bar: f64,
-    /// Friction lever of Eq. 11 under the chosen [`TobModel`] (μ r_h or μ).
+    /// Friction lever of Eq. 11 under the chosen [`TobModel`] (μ times the friction arm).
     pub friction_lever: f64,
     /// Whether n_b = 1 (sin(n_b φ) = sin φ is shared).
     pub n_b_is_one: bool,
@@ -385,13 +393,15 @@ impl Model {
     }
 
     /// The model of `params` with its Appendix A quantities `derived`, `options` and F̄; the
-    /// constants the right-hand side reads are computed here (also after a layer change).
+    /// constants the right-hand side reads are computed here (also after a layer change),
+    /// c_h with the [`ModelOptions::drag_length`] reading of (A.6).
     pub(crate) fn with_derived(
         params: Params,
-        derived: Derived,
+        mut derived: Derived,
         options: ModelOptions,
         f_bar: f64,
     ) -> Self {
+        derived.c_h = Derived::hydrodynamic_damping(&params, options.drag_length);
         Self {
             params,
             derived,

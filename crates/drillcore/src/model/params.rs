@@ -329,6 +329,18 @@ impl Params {
     }
 }
 
+/// Which collar length the drag of (A.6), c_h = 2/(3π) ρ_f C_D d_o l_1, is taken with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum DragLength {
+    /// The collar diameter d_o, as printed (the width a cylinder shows a cross flow). The
+    /// default.
+    #[default]
+    Diameter,
+    /// The collar radius d_o / 2 (c_h halved): the reading with which the open loop shows the
+    /// wall impacts of Fig. 6 together with [`TobModel::FlatBit`](super::TobModel::FlatBit).
+    Radius,
+}
+
 /// Appendix A lumped parameters and other constants derived once from [`Params`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Derived {
@@ -394,7 +406,7 @@ impl Derived {
         let k_tob = PI.powi(3) / (2.0 * p.l_1 * p.l_1);
         let k_wob = PI * PI / (2.0 * p.l_1);
         let k_t = shear_modulus * i_p / p.l_3;
-        let c_h = 2.0 / (3.0 * PI) * p.rho_f * p.drag_coefficient * p.d_o * p.l_1;
+        let c_h = Self::hydrodynamic_damping(p, DragLength::Diameter);
         let c_v = PI * p.mu_f * p.d_o.powi(3) * p.l_2 / (2.0 * (p.d_h - p.d_o));
         let pipe_area = PI * (p.dbar_o * p.dbar_o - p.dbar_i * p.dbar_i);
         let m_a = 2.0 * (m + m_f) + p.rho * pipe_area * p.l_3 / 12.0;
@@ -427,6 +439,16 @@ impl Derived {
             j_drive: p.j_rt + p.n * p.n * p.j_m,
             n_k_m: p.n * p.k_m,
         }
+    }
+
+    /// Hydrodynamic damping c_h = 2/(3π) ρ_f C_D L l_1 of (A.6), N s²/m², with the collar
+    /// length L of `drag`: d_o (the default) or d_o / 2.
+    pub fn hydrodynamic_damping(p: &Params, drag: DragLength) -> f64 {
+        let l = match drag {
+            DragLength::Diameter => p.d_o,
+            DragLength::Radius => 0.5 * p.d_o,
+        };
+        2.0 / (3.0 * PI) * p.rho_f * p.drag_coefficient * l * p.l_1
     }
 
     /// Bending stiffness k(F, T) of (A.4) at WOB `wob` (N) and TOB `tob` (N m), N/m.
