@@ -176,8 +176,11 @@ def test_core_dict_keys_and_types():
         "run.t_end",
         "run.dt",
         "run.r0",
+        "run.theta0",
+        "run.phi0",
         "model.tob_model",
         "model.elastic_moment",
+        "model.drag_length",
     }
     assert {k for k in core if not k.startswith("params.")} == expected_rest  # lqr: no kp/ki/kt
     assert core["params.f_0"] == 1e5 and core["params.omega_d"] == 11.6
@@ -256,8 +259,8 @@ _KEYS = {
     "controller": ["kind", "gains", "kp", "ki", "kt"],
     "wall": ["model", "k_w", "c_w", "v_eps", "rest_threshold"],
     "solver": ["rtol", "atol", "max_step", "event_samples", "max_steps"],
-    "run": ["t_end", "dt", "r0"],
-    "model": ["tob_model", "elastic_moment"],
+    "run": ["t_end", "dt", "r0", "theta0", "phi0"],
+    "model": ["tob_model", "elastic_moment", "friction_arm", "drag_length"],
 }
 _STRINGS = [
     "open_loop",
@@ -269,6 +272,10 @@ _STRINGS = [
     "compliant",
     "radius_scaled",
     "literal",
+    "flat_bit",
+    "arm",
+    "diameter",
+    "radius",
     "",
     "x",
 ]

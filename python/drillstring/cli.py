@@ -37,7 +37,7 @@ EXIT_ERROR = 1
 EXIT_USAGE = 2
 EXIT_FAILURE = 3
 
-PRESETS = ("paper", "paper_open_loop", "paper_closed_loop")
+PRESETS = ("paper", "paper_open_loop", "paper_closed_loop", "paper_fig6", "paper_fig6_closed_loop")
 
 _PROG = "drillstring"
 
@@ -435,13 +435,23 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     from .compare import run_configs
 
     progress = _Progress(args.quiet)
+    fig6 = args.reading == "fig6"
+    names = ("paper_fig6", "paper_fig6_closed_loop") if fig6 else ("paper_open_loop",
+                                                                   "paper_closed_loop")
     configs = {
-        "open loop": _with_t_end(preset("paper_open_loop"), args.t_end),
-        "LQR (Table 1 gains)": _with_t_end(preset("paper_closed_loop"), args.t_end),
+        "open loop": _with_t_end(preset(names[0]), args.t_end),
+        "LQR (Table 1 gains)": _with_t_end(preset(names[1]), args.t_end),
     }
     cmp = run_configs(configs, progress)
     print(f"The paper's Table 1 case, ω_d = 11.6 rad/s, F_0 = 100 kN, {_t_end(configs)} s:")
-    print("open loop = Figs. 2-6 (V_c = K_m n ω_d), LQR = Figs. 7-11 (Eq. 21, Table 1 gains)\n")
+    print("open loop = Figs. 2-6 (V_c = K_m n ω_d), LQR = Figs. 7-11 (Eq. 21, Table 1 gains)")
+    if fig6:
+        print(
+            "Fig. 6 reading: friction arm 2 r_h/3 (flat bit) in Eq. 11 and the drag (A.6) with the"
+            " collar radius d_o/2.\nA qualitative reproduction of the open-loop wall impacts of"
+            " Fig. 6, not agreement with the paper's numbers."
+        )
+    print()
     _print_comparison(cmp.table)
     _verdicts(cmp.table)
     if args.out is None:
@@ -455,9 +465,10 @@ def _cmd_paper(args: argparse.Namespace) -> int:
                 f"figures to {out / sub}/",
                 progress,
             )
-        fig = plot.compare_figure(
-            cmp.results, title="Table 1: open loop (Figs. 2-6) vs LQR state feedback (Figs. 7-11)"
-        )
+        title = "Table 1: open loop (Figs. 2-6) vs LQR state feedback (Figs. 7-11)"
+        if fig6:
+            title += "\nFig. 6 reading (arm 2 r_h/3, c_h with d_o/2): qualitative reproduction"
+        fig = plot.compare_figure(cmp.results, title=title)
         _write_figures(
             lambda: plot.save_figures({"compare": fig}, out, args.format, dpi=args.dpi),
             f"comparison figure to {out}/",
@@ -727,9 +738,18 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         description="Run the paper's Table 1 case open loop (Figs. 2-6) and with the Table 1"
         " LQR gains (Figs. 7-11), print their summaries and, with --out, write both figure"
         " sets (DIR/open_loop/, DIR/closed_loop/) and the comparison DIR/compare.png.",
-        epilog="example:\n  drillstring paper --out out/paper",
+        epilog="examples:\n  drillstring paper --out out/paper\n"
+        "  drillstring paper --reading fig6 --out out/fig6",
     )
     p.add_argument("--out", metavar="DIR", help="directory for the figures")
+    p.add_argument(
+        "--reading",
+        choices=("default", "fig6"),
+        default="default",
+        help="default: the documented readings; fig6: the flat-bit friction arm and the drag"
+        " with the collar radius (presets paper_fig6, paper_fig6_closed_loop), a qualitative"
+        " reproduction of the open-loop wall impacts of Fig. 6",
+    )
     p.set_defaults(func=_cmd_paper)
 
     p = sub.add_parser(

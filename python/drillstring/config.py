@@ -12,7 +12,9 @@ Table 1 / default value)::
     [wall]            # model = "impact" | "compliant"
     [solver]          # rtol, atol, max_step, event_samples, max_steps
     [run]             # t_end, dt, r0
-    [model]           # tob_model = "radius_scaled" | "literal", elastic_moment = true
+    [model]           # tob_model = "radius_scaled" | "literal" | "flat_bit" | "arm",
+                      # friction_arm (m, with "arm"), drag_length = "diameter" | "radius",
+                      # elastic_moment = true
 
 Unknown keys, wrong types and out-of-range values raise :class:`~drillstring.errors.ConfigError`
 (wrong types :class:`~drillstring.errors.ConfigTypeError`, a subclass) whose message starts with
@@ -56,6 +58,8 @@ __all__ = [
     "SolverConfig",
     "WallConfig",
     "TOB_MODELS",
+    "DRAG_LENGTHS",
+    "FIG6_READING",
     "WALL_MODELS",
     "load",
     "loads",
@@ -64,7 +68,8 @@ __all__ = [
 
 CONTROLLER_KINDS = ("open_loop", "lqr", "lqr_observer", "pi", "torque_feedback")
 WALL_MODELS = ("impact", "compliant")
-TOB_MODELS = ("radius_scaled", "literal")
+TOB_MODELS = ("radius_scaled", "literal", "flat_bit", "arm")
+DRAG_LENGTHS = ("diameter", "radius")
 
 #: Default gains of the industry baselines (checked stable on the reduced model in the tests).
 PI_DEFAULTS = {"kp": 50.0, "ki": 20.0}
@@ -307,16 +312,25 @@ class RunConfig:
     r0 : float
         Initial lateral offset of the collar centre from the borehole axis, m, in
         [0, clearance); default 1e-3. The rest of the initial state follows MODEL-NOTES.
+    theta0 : float
+        Initial direction theta(0) of that offset, rad, finite; default 0.
+    phi0 : float
+        Initial bit angle phi(0), rad, finite; default 0 (the phase of the formation surface
+        s_0 sin(n_b phi) and of the unbalance at t = 0).
     """
 
     t_end: float = 30.0
     dt: float = 1e-3
     r0: float = 1e-3
+    theta0: float = 0.0
+    phi0: float = 0.0
 
     def __post_init__(self) -> None:
         _set(self, "t_end", check_real("t_end", self.t_end, _POSITIVE, "s"))
         _set(self, "dt", check_real("dt", self.dt, _Range(0.0, self.t_end, False, True), "s"))
         _set(self, "r0", check_real("r0", self.r0, _NONNEGATIVE, "m"))
+        _set(self, "theta0", check_real("theta0", self.theta0, _FINITE, "rad"))
+        _set(self, "phi0", check_real("phi0", self.phi0, _FINITE, "rad"))
 
 
 @dataclass(frozen=True)
@@ -326,19 +340,47 @@ class ModelConfig:
     Attributes
     ----------
     tob_model : str
+        The friction arm of Eq. 11, which the paper does not print:
         ``"radius_scaled"`` (default): T = F [mu f(dphi) r_h + zeta sqrt(r_h delta_c)];
-        ``"literal"``: T = F [mu f(dphi) + zeta sqrt(r_h delta_c)] as printed in Eq. 11.
+        ``"literal"``: T = F [mu f(dphi) + zeta sqrt(r_h delta_c)] as printed in Eq. 11;
+        ``"flat_bit"``: arm 2 r_h / 3, the friction torque mu F d_h / 3 of a flat bit;
+        ``"arm"``: the arm ``friction_arm``.
     elastic_moment : bool
         Include the moment of the elastic bending force about the mass centre,
         k r e_0 sin(phi - theta), in Eq. 3 (default true; the paper omits it).
+    friction_arm : float or None
+        With ``tob_model = "arm"`` only (and then required): the friction arm, m, > 0.
+    drag_length : str
+        The collar length of the drag (A.6), c_h = 2/(3 pi) rho_f C_D L l_1:
+        ``"diameter"`` (default, L = d_o) or ``"radius"`` (L = d_o / 2, c_h halved).
     """
 
     tob_model: str = "radius_scaled"
     elastic_moment: bool = True
+    friction_arm: float | None = None
+    drag_length: str = "diameter"
 
     def __post_init__(self) -> None:
         _check_choice("tob_model", self.tob_model, TOB_MODELS)
         _set(self, "elastic_moment", _check_bool("elastic_moment", self.elastic_moment))
+        if self.tob_model == "arm":
+            if self.friction_arm is None:
+                raise ConfigError(
+                    'friction_arm is required with tob_model = "arm" (the arm, m, > 0)',
+                    field="friction_arm",
+                    allowed="> 0 m",
+                )
+            arm = check_real("friction_arm", self.friction_arm, _POSITIVE, "m")
+            _set(self, "friction_arm", arm)
+        elif self.friction_arm is not None:
+            raise ConfigError(
+                f'friction_arm is used only with tob_model = "arm", not {self.tob_model!r};'
+                f" remove it or change tob_model",
+                field="friction_arm",
+                value=self.friction_arm,
+                allowed="absent",
+            )
+        _check_choice("drag_length", self.drag_length, DRAG_LENGTHS)
 
 
 _SECTIONS: dict[str, type] = {
@@ -469,8 +511,11 @@ class Config:
           ``wall.rest_threshold`` (Rust ``contact.sticking_velocity``);
         - ``solver.rtol``, ``solver.atol``, ``solver.max_step``, ``solver.event_samples``,
           ``solver.max_steps`` (integers stored as floats);
-        - ``run.t_end``, ``run.dt`` (Rust ``output_dt``), ``run.r0`` (Rust ``initial.r``);
-        - ``model.tob_model`` (str), ``model.elastic_moment`` (1.0 or 0.0).
+        - ``run.t_end``, ``run.dt`` (Rust ``output_dt``), ``run.r0`` (Rust ``initial.r``),
+          ``run.theta0``, ``run.phi0`` (Rust ``initial.theta``, ``initial.phi``);
+        - ``model.tob_model`` (str), ``model.elastic_moment`` (1.0 or 0.0),
+          ``model.friction_arm`` (m, only with ``tob_model = "arm"``), ``model.drag_length``
+          (str).
         """
         out: dict[str, float | str] = {}
         for f in dataclasses.fields(self.params):
@@ -486,7 +531,8 @@ class Config:
             section = getattr(self, name)
             for f in dataclasses.fields(section):
                 value = getattr(section, f.name)
-                out[f"{name}.{f.name}"] = value if isinstance(value, str) else float(value)
+                if value is not None:
+                    out[f"{name}.{f.name}"] = value if isinstance(value, str) else float(value)
         return out
 
     def observer_arrays(self) -> dict[str, np.ndarray]:
@@ -554,13 +600,26 @@ def load(path: str | Path) -> Config:
         ) from None
 
 
+#: The reading of Eq. 11 and (A.6) with which the open loop shows the wall impacts of Fig. 6: the
+#: flat-bit friction arm 2 r_h / 3 and the drag with the collar radius (docs/model.md, "Fig. 6").
+FIG6_READING = ModelConfig(tob_model="flat_bit", drag_length="radius")
+
+
 def preset(name: str) -> Config:
-    """A named configuration: ``"paper"`` / ``"paper_open_loop"`` (Table 1, no control) or
-    ``"paper_closed_loop"`` (Table 1 with the Table 1 LQR gains)."""
+    """A named configuration: ``"paper"`` / ``"paper_open_loop"`` (Table 1, no control),
+    ``"paper_closed_loop"`` (Table 1 with the Table 1 LQR gains), and ``"paper_fig6"`` /
+    ``"paper_fig6_closed_loop"``: the same with :data:`FIG6_READING` (flat-bit friction arm,
+    drag with the collar radius), a qualitative reproduction of the open-loop wall impacts of
+    the paper's Fig. 6, not an agreement with its numbers."""
     presets = {
         "paper": "open_loop",
         "paper_open_loop": "open_loop",
         "paper_closed_loop": "lqr",
+        "paper_fig6": "open_loop",
+        "paper_fig6_closed_loop": "lqr",
     }
     kind = _check_choice("preset", name, tuple(presets))
-    return Config.paper(presets[kind])
+    cfg = Config.paper(presets[kind])
+    if kind.startswith("paper_fig6"):
+        cfg = dataclasses.replace(cfg, model=FIG6_READING)
+    return cfg

@@ -37,6 +37,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from .config import FIG6_READING
 from .params import Params
 
 if TYPE_CHECKING:
@@ -57,6 +58,7 @@ __all__ = [
     "plot_speeds",
     "plot_torques",
     "plot_wob",
+    "reading_label",
     "save_figures",
 ]
 
@@ -116,7 +118,24 @@ def case_title(config: Config) -> str:
         law = f"torque feedback k_p = {c.kp:g}, k_i = {c.ki:g}, k_t = {c.kt:g}"
     p = config.params
     where = "Table 1, " if p == Params.table1() else ""
-    return f"{where}{law}, ω_d = {p.omega_d:g} rad/s, F_0 = {p.f_0 * _KN:g} kN"
+    return f"{where}{law}, ω_d = {p.omega_d:g} rad/s, F_0 = {p.f_0 * _KN:g} kN" + reading_label(
+        config
+    )
+
+
+def reading_label(config: Config) -> str:
+    """``""`` for the default readings of Eq. 11 and (A.6), else what differs, e.g.
+    ``"; Fig. 6 reading (arm 2 r_h/3, c_h with d_o/2): qualitative"``."""
+    m = config.model
+    if m == FIG6_READING:
+        return "; Fig. 6 reading (arm 2 r_h/3, c_h with d_o/2): qualitative"
+    arms = {"literal": "literal TOB", "flat_bit": "arm 2 r_h/3"}
+    if m.tob_model == "arm":
+        arms["arm"] = f"arm {m.friction_arm:g} m"
+    parts = [arms[m.tob_model]] if m.tob_model in arms else []
+    if m.drag_length == "radius":
+        parts.append("c_h with d_o/2")
+    return f"; {', '.join(parts)}" if parts else ""
 
 
 def _status(res: Result) -> str:

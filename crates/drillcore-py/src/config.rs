@@ -4,8 +4,8 @@
 use drillcore::model::formation::LAYER_FIELDS;
 use drillcore::model::observer::{matrix_from_row_major, N_MEAS, N_OBS};
 use drillcore::model::{
-    Controller, Formation, Layer, ModelError, ModelOptions, ObserverController, ObserverError,
-    ObserverStart, Params, TobModel, WallModel,
+    Controller, DragLength, Formation, Layer, ModelError, ModelOptions, ObserverController,
+    ObserverError, ObserverStart, Params, TobModel, WallModel,
 };
 use numpy::{PyArrayDyn, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
@@ -36,7 +36,11 @@ const KEYS: &[&str] = &[
     "run.t_end",
     "run.dt",
     "run.r0",
+    "run.theta0",
+    "run.phi0",
     "model.tob_model",
+    "model.friction_arm",
+    "model.drag_length",
     "model.elastic_moment",
     "model.bit_contact",
 ];
@@ -69,6 +73,8 @@ fn option_key(field: &str) -> String {
         "t_end" => "run.t_end".into(),
         "output_dt" => "run.dt".into(),
         "initial.r" => "run.r0".into(),
+        "initial.theta" => "run.theta0".into(),
+        "initial.phi" => "run.phi0".into(),
         "rtol" | "atol" | "max_step" | "event_samples" | "max_steps" => format!("solver.{field}"),
         "contact.sticking_velocity" => "wall.rest_threshold".into(),
         f if f.starts_with("wall_model.") => f.replacen("wall_model.", "wall.", 1),
@@ -338,17 +344,52 @@ pub fn core_config_observed(
     if let Some(v) = num("run.r0")? {
         o.initial.r = v;
     }
+    if let Some(v) = num("run.theta0")? {
+        o.initial.theta = v;
+    }
+    if let Some(v) = num("run.phi0")? {
+        o.initial.phi = v;
+    }
     if let Some(tob) = text("model.tob_model")? {
         o.tob_model = match tob.as_str() {
             "radius_scaled" => TobModel::RadiusScaled,
             "literal" => TobModel::Literal,
+            "flat_bit" => TobModel::FlatBit,
+            "arm" => TobModel::Arm(num("model.friction_arm")?.unwrap_or(f64::NAN)),
             other => {
-                let allowed = "radius_scaled, literal";
+                let allowed = "radius_scaled, literal, flat_bit, arm";
                 return Err(config_error(
                     py,
                     "ConfigError",
                     format!("model.tob_model = {other:?}; allowed: {allowed}"),
                     "model.tob_model",
+                    None,
+                    allowed,
+                ));
+            }
+        };
+    }
+    if d.contains("model.friction_arm")? && !matches!(o.tob_model, TobModel::Arm(_)) {
+        return Err(config_error(
+            py,
+            "ConfigError",
+            "model.friction_arm is used only with model.tob_model = \"arm\"".into(),
+            "model.friction_arm",
+            None,
+            "absent unless model.tob_model = \"arm\"",
+        ));
+    }
+    if let Some(drag) = text("model.drag_length")? {
+        o.drag_length = match drag.as_str() {
+            "diameter" => DragLength::Diameter,
+            "radius" => DragLength::Radius,
+            other => {
+                let allowed = "diameter, radius";
+                return Err(config_error(
+                    py,
+                    "ConfigError",
+                    format!("model.drag_length = {other:?}; allowed: {allowed}"),
+                    "model.drag_length",
                     None,
                     allowed,
                 ));
