@@ -366,7 +366,8 @@ pub struct Derived {
     pub k_wob: f64,
     /// Torsional stiffness k_T = G I_p / l_3 (A.5), N m/rad.
     pub k_t: f64,
-    /// Hydrodynamic damping c_h = 2/(3π) ρ_f C_D d_o l_1 (A.6), N s²/m².
+    /// Hydrodynamic damping c_h = 2/(3π) ρ_f C_D d_o l_1 (A.6), N s²/m²; in a
+    /// [`Model`](super::Model), with the length of its [`DragLength`] reading.
     pub c_h: f64,
     /// Viscous damping c_v = π μ_f d_o³ l_2 / (2(d_h − d_o)) (A.7), N m s.
     pub c_v: f64,
