@@ -11,10 +11,10 @@ compiled schema disagree; regenerate with::
 
 from __future__ import annotations
 
+import importlib.machinery
+import importlib.util
 import sys
 from pathlib import Path
-
-from drillstring import _drillcore
 
 OUT = Path(__file__).resolve().parents[1] / "python" / "drillstring" / "_schema.py"
 
@@ -26,6 +26,26 @@ CLASSES = {
     "run": ("RunFields", "The ``[run]`` section: run length, output grid, initial offset."),
     "model": ("ModelFields", "The ``[model]`` section: readings of the paper (docs/model.md)."),
 }
+
+def _load_core():
+    """The compiled extension alone: the package's own modules import the generated file, which
+    may be the one being regenerated."""
+    spec = importlib.util.find_spec("drillstring")  # finds the package without importing it
+    if spec is None or not spec.submodule_search_locations:
+        raise SystemExit("drillstring is not installed: pip install -e . (or maturin develop)")
+    for folder in spec.submodule_search_locations:
+        for path in sorted(Path(folder).glob("_drillcore*.so")) + sorted(
+            Path(folder).glob("_drillcore*.pyd")
+        ):
+            loader = importlib.machinery.ExtensionFileLoader("drillstring._drillcore", str(path))
+            core_spec = importlib.util.spec_from_loader("drillstring._drillcore", loader)
+            module = importlib.util.module_from_spec(core_spec)
+            loader.exec_module(module)
+            return module
+    raise SystemExit("the drillstring extension (_drillcore) is not built")
+
+
+_drillcore = _load_core()
 
 PY_TYPES = {"real": "float", "integer": "int", "bool": "bool", "choice": "str"}
 

@@ -162,7 +162,7 @@ def test_core_dict_keys_are_the_schema_keys():
     assert params_keys == {f.name for f in dataclasses.fields(Params)}
     schema_keys = {f"{r['section']}.{r['name']}" for r in FIELDS}
     # lqr: every key but the gains of the other kinds
-    unused = {"controller.kp", "controller.ki", "controller.kt"}
+    unused = {"controller.kp", "controller.ki", "controller.kt", "model.friction_arm"}
     assert set(core) == schema_keys - unused
     assert core["params.f_0"] == 1e5 and core["params.omega_d"] == 11.6
     assert core["controller.kind"] == "lqr"
@@ -239,8 +239,8 @@ _KEYS = {
     "controller": ["kind", "gains", "kp", "ki", "kt"],
     "wall": ["model", "k_w", "c_w", "v_eps", "rest_threshold"],
     "solver": ["rtol", "atol", "max_step", "event_samples", "max_steps"],
-    "run": ["t_end", "dt", "r0"],
-    "model": ["tob_model", "elastic_moment"],
+    "run": ["t_end", "dt", "r0", "theta0", "phi0"],
+    "model": ["tob_model", "elastic_moment", "friction_arm", "drag_length"],
 }
 _STRINGS = [
     "open_loop",
@@ -252,6 +252,10 @@ _STRINGS = [
     "compliant",
     "radius_scaled",
     "literal",
+    "flat_bit",
+    "arm",
+    "diameter",
+    "radius",
     "",
     "x",
 ]

@@ -39,8 +39,9 @@ def test_every_field_has_the_same_name_unit_default_and_range_in_rust_and_python
         assert meta["symbol"] == row["symbol"], key
         assert meta["allowed"] == row["allowed"], key
         want = row["default"]
-        if row["used_by"] is not None and key[0] == "controller":
-            continue  # unused gains are None on the default (open-loop) controller
+        if row["used_by"] is not None:
+            assert value is None, key  # unused by the default configuration: left None
+            continue
         got = list(value) if isinstance(value, tuple) else value
         assert got == want and type(got) is type(want), (key, got, want)
     # The range each field states is the one the core enforces at its edges.

@@ -70,8 +70,12 @@ FIELDS: tuple[dict[str, Any], ...] = (
     {'section': 'run', 'name': 't_end', 'symbol': 't_end', 'unit': 's', 'doc': 'simulated time', 'hint': '', 'allowed': '> 0 s', 'used_by': None, 'default': 30.0, 'range': (0.0, None, False, True), 'kind': 'real'},
     {'section': 'run', 'name': 'dt', 'symbol': 'dt', 'unit': 's', 'doc': 'output sampling interval (<= t_end)', 'hint': '', 'allowed': '> 0 s', 'used_by': None, 'default': 0.001, 'range': (0.0, None, False, True), 'kind': 'real'},
     {'section': 'run', 'name': 'r0', 'symbol': 'r_0', 'unit': 'm', 'doc': 'initial lateral offset of the collar centre (< the clearance (d_h - d_o) / 2)', 'hint': '', 'allowed': '>= 0 m', 'used_by': None, 'default': 0.001, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'run', 'name': 'theta0', 'symbol': 'theta_0', 'unit': 'rad', 'doc': 'initial direction of the lateral offset', 'hint': '', 'allowed': 'any finite value (in rad)', 'used_by': None, 'default': 0.0, 'range': (None, None, True, True), 'kind': 'real'},
+    {'section': 'run', 'name': 'phi0', 'symbol': 'phi_0', 'unit': 'rad', 'doc': 'initial bit angle (phase of the formation surface and of the unbalance)', 'hint': '', 'allowed': 'any finite value (in rad)', 'used_by': None, 'default': 0.0, 'range': (None, None, True, True), 'kind': 'real'},
     {'section': 'run', 'name': 'max_samples', 'symbol': 'max_samples', 'unit': '', 'doc': 'budget of output samples t_end / dt + 1 (about 420 bytes each when stored)', 'hint': '', 'allowed': 'an integer >= 1 and <= 1000000000', 'used_by': None, 'default': 5000000, 'bounds': (1, 1000000000), 'kind': 'integer'},
-    {'section': 'model', 'name': 'tob_model', 'symbol': 'tob_model', 'unit': '', 'doc': 'reading of Eq. 11: radius_scaled T = F (mu f r_h + zeta sqrt(r_h delta_c)) or literal', 'hint': '', 'allowed': "one of ('radius_scaled', 'literal')", 'used_by': None, 'default': 'radius_scaled', 'choices': ['radius_scaled', 'literal'], 'kind': 'choice'},
+    {'section': 'model', 'name': 'tob_model', 'symbol': 'tob_model', 'unit': '', 'doc': 'friction arm of Eq. 11: radius_scaled r_h, literal (none), flat_bit 2 r_h / 3, arm', 'hint': '', 'allowed': "one of ('radius_scaled', 'literal', 'flat_bit', 'arm')", 'used_by': None, 'default': 'radius_scaled', 'choices': ['radius_scaled', 'literal', 'flat_bit', 'arm'], 'kind': 'choice'},
+    {'section': 'model', 'name': 'friction_arm', 'symbol': 'a', 'unit': 'm', 'doc': "friction arm of Eq. 11 with tob_model = 'arm'", 'hint': '', 'allowed': '> 0 m', 'used_by': "('arm',)", 'default': 0.2143, 'range': (0.0, None, False, True), 'kind': 'real'},
+    {'section': 'model', 'name': 'drag_length', 'symbol': 'drag_length', 'unit': '', 'doc': 'collar length of the drag (A.6): diameter d_o (as printed) or radius d_o / 2', 'hint': '', 'allowed': "one of ('diameter', 'radius')", 'used_by': None, 'default': 'diameter', 'choices': ['diameter', 'radius'], 'kind': 'choice'},
     {'section': 'model', 'name': 'elastic_moment', 'symbol': 'elastic_moment', 'unit': '', 'doc': 'include the moment of the elastic bending force about the mass centre in Eq. 3', 'hint': '', 'allowed': 'true or false', 'used_by': None, 'default': True, 'kind': 'bool'},
     {'section': 'model', 'name': 'bit_contact', 'symbol': 'bit_contact', 'unit': '', 'doc': 'bit/formation contact (Eq. 9); false keeps the bit off bottom (verification)', 'hint': '', 'allowed': 'true or false', 'used_by': None, 'default': True, 'kind': 'bool'},
 )
@@ -283,6 +287,12 @@ class RunFields:
     r0: float = field(
         default=0.001, metadata={'symbol': 'r_0', 'unit': 'm', 'doc': 'initial lateral offset of the collar centre (< the clearance (d_h - d_o) / 2)', 'allowed': '>= 0 m'}
     )
+    theta0: float = field(
+        default=0.0, metadata={'symbol': 'theta_0', 'unit': 'rad', 'doc': 'initial direction of the lateral offset', 'allowed': 'any finite value (in rad)'}
+    )
+    phi0: float = field(
+        default=0.0, metadata={'symbol': 'phi_0', 'unit': 'rad', 'doc': 'initial bit angle (phase of the formation surface and of the unbalance)', 'allowed': 'any finite value (in rad)'}
+    )
     max_samples: int = field(
         default=5000000, metadata={'symbol': 'max_samples', 'unit': '', 'doc': 'budget of output samples t_end / dt + 1 (about 420 bytes each when stored)', 'allowed': 'an integer >= 1 and <= 1000000000'}
     )
@@ -293,7 +303,13 @@ class ModelFields:
     """The ``[model]`` section: readings of the paper (docs/model.md)."""
 
     tob_model: str = field(
-        default='radius_scaled', metadata={'symbol': 'tob_model', 'unit': '', 'doc': 'reading of Eq. 11: radius_scaled T = F (mu f r_h + zeta sqrt(r_h delta_c)) or literal', 'allowed': "one of ('radius_scaled', 'literal')"}
+        default='radius_scaled', metadata={'symbol': 'tob_model', 'unit': '', 'doc': 'friction arm of Eq. 11: radius_scaled r_h, literal (none), flat_bit 2 r_h / 3, arm', 'allowed': "one of ('radius_scaled', 'literal', 'flat_bit', 'arm')"}
+    )
+    friction_arm: float | None = field(
+        default=None, metadata={'symbol': 'a', 'unit': 'm', 'doc': "friction arm of Eq. 11 with tob_model = 'arm'", 'allowed': '> 0 m'}
+    )
+    drag_length: str = field(
+        default='diameter', metadata={'symbol': 'drag_length', 'unit': '', 'doc': 'collar length of the drag (A.6): diameter d_o (as printed) or radius d_o / 2', 'allowed': "one of ('diameter', 'radius')"}
     )
     elastic_moment: bool = field(
         default=True, metadata={'symbol': 'elastic_moment', 'unit': '', 'doc': 'include the moment of the elastic bending force about the mass centre in Eq. 3', 'allowed': 'true or false'}

@@ -11,8 +11,10 @@ Table 1 / default value)::
     gains = [-20.0, 10.0, 1.6, 5.7, 0.013]
     [wall]            # model = "impact" | "compliant" | "none"
     [solver]          # rtol, atol, max_step, event_samples, max_steps
-    [run]             # t_end, dt, r0, max_samples
-    [model]           # tob_model = "radius_scaled" | "literal", elastic_moment, bit_contact
+    [run]             # t_end, dt, r0, theta0, phi0, max_samples
+    [model]           # tob_model = "radius_scaled" | "literal" | "flat_bit" | "arm",
+                      # friction_arm (m, with "arm"), drag_length = "diameter" | "radius",
+                      # elastic_moment, bit_contact
 
 Every key, its unit, default, range and doc is defined once, in the core's schema
 (``drillcore::config``, generated into :mod:`drillstring._schema`; ``docs/configuration.md``
@@ -66,6 +68,8 @@ __all__ = [
     "SolverConfig",
     "WallConfig",
     "TOB_MODELS",
+    "DRAG_LENGTHS",
+    "FIG6_READING",
     "WALL_MODELS",
     "load",
     "loads",
@@ -80,6 +84,7 @@ def _schema_row(section: str, name: str) -> dict[str, Any]:
 CONTROLLER_KINDS: tuple[str, ...] = tuple(_schema_row("controller", "kind")["choices"])
 WALL_MODELS: tuple[str, ...] = tuple(_schema_row("wall", "model")["choices"])
 TOB_MODELS: tuple[str, ...] = tuple(_schema_row("model", "tob_model")["choices"])
+DRAG_LENGTHS: tuple[str, ...] = tuple(_schema_row("model", "drag_length")["choices"])
 
 #: Default gains of the industry baselines (checked stable on the reduced model in the tests).
 PI_DEFAULTS = {"kp": _schema_row("controller", "kp")["default"],
@@ -345,13 +350,26 @@ def load(path: str | Path) -> Config:
         ) from None
 
 
+#: The reading of Eq. 11 and (A.6) with which the open loop shows the wall impacts of Fig. 6: the
+#: flat-bit friction arm 2 r_h / 3 and the drag with the collar radius (docs/model.md, "Fig. 6").
+FIG6_READING: dict[str, Any] = {"tob_model": "flat_bit", "drag_length": "radius"}
+
+
 def preset(name: str) -> Config:
-    """A named configuration: ``"paper"`` / ``"paper_open_loop"`` (Table 1, no control) or
-    ``"paper_closed_loop"`` (Table 1 with the Table 1 LQR gains)."""
+    """A named configuration: ``"paper"`` / ``"paper_open_loop"`` (Table 1, no control),
+    ``"paper_closed_loop"`` (Table 1 with the Table 1 LQR gains), and ``"paper_fig6"`` /
+    ``"paper_fig6_closed_loop"``: the same with :data:`FIG6_READING` (flat-bit friction arm,
+    drag with the collar radius), a qualitative reproduction of the open-loop wall impacts of
+    the paper's Fig. 6, not an agreement with its numbers."""
     presets = {
         "paper": "open_loop",
         "paper_open_loop": "open_loop",
         "paper_closed_loop": "lqr",
+        "paper_fig6": "open_loop",
+        "paper_fig6_closed_loop": "lqr",
     }
     kind = _check_choice("preset", name, tuple(presets))
-    return Config.paper(presets[kind])
+    cfg = Config.paper(presets[kind])
+    if kind.startswith("paper_fig6"):
+        cfg = dataclasses.replace(cfg, model=ModelConfig(**FIG6_READING))
+    return cfg

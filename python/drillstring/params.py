@@ -24,6 +24,10 @@ from ._schema import DERIVED_NAMES, FIELDS, DerivedFields, ParamsFields
 __all__ = ["Params", "Derived", "check_section", "describe"]
 
 
+#: The fields that only some configurations use (controller gains, the friction arm).
+_OPTIONAL = {(r["section"], r["name"]) for r in FIELDS if r["used_by"] is not None}
+
+
 def check_section(obj: Any, section: str) -> None:
     """Checks the fields of the section dataclass ``obj`` in the core and stores them as the
     core returns them (floats for numbers, defaults for unused gains left ``None``).
@@ -34,11 +38,11 @@ def check_section(obj: Any, section: str) -> None:
     from . import _drillcore
 
     names = [f.name for f in dataclasses.fields(obj)]
-    # Only the controller's gains may be None ("the kind's default" / unused).
+    # Only a field some configurations do not use may be None (its default / unused).
     entries = {
         n: getattr(obj, n)
         for n in names
-        if getattr(obj, n) is not None or section != "controller"
+        if getattr(obj, n) is not None or (section, n) not in _OPTIONAL
     }
     checked = _drillcore.check_section(section, entries, None)
     for name in names:

@@ -138,8 +138,8 @@ fn initial_state<'py>(
 /// of `drillcore::model::Derived` (`k_t`, `r_collar`, `omega_axial_contact`).
 #[pyfunction]
 fn derived<'py>(py: Python<'py>, config: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
-    let p = run_config(config)?.params;
-    let d = p.derived();
+    let cfg = run_config(config)?;
+    let (p, d) = (cfg.params, cfg.derived());
     let out = PyDict::new(py);
     for (name, v) in d
         .named()

@@ -33,8 +33,8 @@ pub use schema::{Field, Hint, Kind, Range, FIELDS, SECTIONS};
 pub use value::Value;
 
 use crate::model::{
-    ContactOptions, Controller, Derived, InitialConditions, ModelOptions, Params, TobModel,
-    WallModel, TABLE1_GAINS,
+    ContactOptions, Controller, Derived, DragLength, InitialConditions, ModelOptions, Params,
+    TobModel, WallModel, TABLE1_GAINS,
 };
 
 /// The control law of the motor voltage (the `controller.kind` key).
@@ -92,8 +92,35 @@ impl WallKind {
     pub const NAMES: [&'static str; 3] = ["impact", "compliant", "none"];
 }
 
-/// The reading of Eq. 11 (the `model.tob_model` key).
-pub type TobReading = TobModel;
+/// The friction arm of Eq. 11, which the paper does not print (the `model.tob_model` key;
+/// docs/model.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TobReading {
+    /// Arm r_h ([`TobModel::RadiusScaled`]).
+    #[default]
+    RadiusScaled,
+    /// No arm, Eq. 11 as printed ([`TobModel::Literal`]).
+    Literal,
+    /// Arm 2 r_h / 3, the flat bit ([`TobModel::FlatBit`]).
+    FlatBit,
+    /// The arm `model.friction_arm` ([`TobModel::Arm`]).
+    Arm,
+}
+
+impl TobReading {
+    /// Every reading, in the order of [`TobReading::NAMES`].
+    pub const ALL: [TobReading; 4] = [
+        TobReading::RadiusScaled,
+        TobReading::Literal,
+        TobReading::FlatBit,
+        TobReading::Arm,
+    ];
+    /// The configuration names.
+    pub const NAMES: [&'static str; 4] = ["radius_scaled", "literal", "flat_bit", "arm"];
+}
+
+/// The collar length of the drag (A.6) (the `model.drag_length` key).
+pub type DragReading = DragLength;
 
 /// The `[controller]` section.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -149,6 +176,10 @@ pub struct RunSection {
     pub dt: f64,
     /// Initial lateral offset, m.
     pub r0: f64,
+    /// Initial direction θ(0) of the offset, rad.
+    pub theta0: f64,
+    /// Initial bit angle φ(0), rad.
+    pub phi0: f64,
     /// Budget of output samples.
     pub max_samples: usize,
 }
@@ -156,8 +187,12 @@ pub struct RunSection {
 /// The `[model]` section: the readings of the paper that are options (docs/model.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ModelSection {
-    /// Reading of Eq. 11.
-    pub tob_model: TobModel,
+    /// Reading of Eq. 11: the friction arm.
+    pub tob_model: TobReading,
+    /// The arm of [`TobReading::Arm`], m.
+    pub friction_arm: f64,
+    /// Reading of (A.6): the collar length of the drag.
+    pub drag_length: DragLength,
     /// Elastic moment about the mass centre in Eq. 3.
     pub elastic_moment: bool,
     /// Bit/formation contact.
@@ -211,10 +246,14 @@ impl Default for RunConfig {
                 t_end: 30.0,
                 dt: 1e-3,
                 r0: 1e-3,
+                theta0: 0.0,
+                phi0: 0.0,
                 max_samples: 5_000_000,
             },
             model: ModelSection {
-                tob_model: TobModel::RadiusScaled,
+                tob_model: TobReading::RadiusScaled,
+                friction_arm: 0.2143,
+                drag_length: DragLength::Diameter,
                 elastic_moment: true,
                 bit_contact: true,
             },
@@ -431,13 +470,27 @@ impl RunConfig {
         }
     }
 
+    /// The Appendix A quantities under this configuration's readings (c_h with
+    /// `model.drag_length`).
+    pub fn derived(&self) -> Derived {
+        let mut d = Derived::new(&self.params);
+        d.c_h = Derived::hydrodynamic_damping(&self.params, self.model.drag_length);
+        d
+    }
+
     /// The model's run options for this configuration.
     pub fn model_options(&self) -> ModelOptions {
         let w = &self.wall;
         let s = &self.solver;
         ModelOptions {
             controller: self.controller_law(),
-            tob_model: self.model.tob_model,
+            tob_model: match self.model.tob_model {
+                TobReading::RadiusScaled => TobModel::RadiusScaled,
+                TobReading::Literal => TobModel::Literal,
+                TobReading::FlatBit => TobModel::FlatBit,
+                TobReading::Arm => TobModel::Arm(self.model.friction_arm),
+            },
+            drag_length: self.model.drag_length,
             wall_model: match w.model {
                 WallKind::Impact => WallModel::Impact,
                 WallKind::Compliant => WallModel::Compliant {
@@ -455,7 +508,8 @@ impl RunConfig {
             },
             initial: InitialConditions {
                 r: self.run.r0,
-                ..InitialConditions::default()
+                theta: self.run.theta0,
+                phi: self.run.phi0,
             },
             t_end: self.run.t_end,
             output_dt: self.run.dt,

@@ -10,7 +10,7 @@ use std::f64::consts::PI;
 use super::error::ConfigError;
 use super::text::{g, g_prec, tuple};
 use super::value::Value;
-use super::{ControllerKind, RunConfig, TobReading, WallKind};
+use super::{ControllerKind, DragReading, RunConfig, TobReading, WallKind};
 
 /// The sections of a configuration, in TOML order.
 pub const SECTIONS: [&str; 6] = ["params", "controller", "wall", "solver", "run", "model"];
@@ -615,6 +615,15 @@ const COMPLIANT: UsedBy = UsedBy {
     change: "wall.model",
 };
 
+/// The given friction arm is used by that reading only.
+const ARM: UsedBy = UsedBy {
+    test: |c| c.model.tob_model == TobReading::Arm,
+    by: "tob_model",
+    current: |c| TobReading::NAMES[c.model.tob_model as usize],
+    text: "('arm',)",
+    change: "tob_model",
+};
+
 const fn lqr_kinds(c: &RunConfig) -> bool {
     matches!(
         c.controller.kind,
@@ -1079,6 +1088,10 @@ pub static FIELDS: &[Field] = &[
         None,
         "initial lateral offset of the collar centre (< the clearance (d_h - d_o) / 2)"
     ),
+    real!(run.theta0, "theta_0", "rad", Range::ANY, None,
+        "initial direction of the lateral offset"),
+    real!(run.phi0, "phi_0", "rad", Range::ANY, None,
+        "initial bit angle (phase of the formation surface and of the unbalance)"),
     count!(
         run.max_samples,
         1,
@@ -1087,7 +1100,11 @@ pub static FIELDS: &[Field] = &[
     ),
     // Model readings (docs/model.md)
     choice!(model.tob_model: TobReading,
-        "reading of Eq. 11: radius_scaled T = F (mu f r_h + zeta sqrt(r_h delta_c)) or literal"),
+        "friction arm of Eq. 11: radius_scaled r_h, literal (none), flat_bit 2 r_h / 3, arm"),
+    real!(model.friction_arm, "a", "m", Range::POSITIVE, Some(ARM),
+        "friction arm of Eq. 11 with tob_model = 'arm'"),
+    choice!(model.drag_length: DragReading,
+        "collar length of the drag (A.6): diameter d_o (as printed) or radius d_o / 2"),
     flag!(
         model.elastic_moment,
         "include the moment of the elastic bending force about the mass centre in Eq. 3"
