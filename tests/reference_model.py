@@ -1,7 +1,7 @@
 """Independent reference implementation of the model's right-hand side, Eqs. 1-14 of the paper,
 in POLAR coordinates, for cross-checking the Rust core.
 
-It is deliberately written straight from the paper (and MODEL-NOTES) and shares no code with the
+It is deliberately written straight from the paper (and the readings of docs/model.md) and shares no code with the
 ``drillstring`` package: the lumped parameters of Appendix A are derived here again from the raw
 Table 1 numbers. Only free flight is modelled (no wall contact: F_r = F_theta = 0).
 
@@ -34,7 +34,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-#: Table 1 (SI units) plus the MODEL-NOTES readings (nu for G; restitution and wall friction are
+#: Table 1 (SI units) plus the readings of docs/model.md (nu for G; restitution and wall friction are
 #: not needed in free flight). Keys are the field names of the Rust/Python parameter structs.
 TABLE1 = {
     "young_modulus": 210e9,
@@ -95,7 +95,7 @@ def lumped(params: object = None) -> dict[str, float]:
     E, rho, rho_f = p["young_modulus"], p["rho"], p["rho_f"]
     d_o, d_i, l1, l2, l3 = p["d_o"], p["d_i"], p["l_1"], p["l_2"], p["l_3"]
     D_o, D_i = p["dbar_o"], p["dbar_i"]
-    # section properties (MODEL-NOTES): collar area moment, drill-pipe polar moment
+    # section properties (docs/model.md): collar area moment, drill-pipe polar moment
     I_A = math.pi / 64.0 * (d_o**4 - d_i**4)
     I_p = math.pi / 32.0 * (D_o**4 - D_i**4)
     G = E / (2.0 * (1.0 + p["poisson_ratio"]))

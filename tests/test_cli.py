@@ -219,7 +219,7 @@ def test_an_internal_error_exits_1_without_traceback_unless_debug(capsys, monkey
 def test_lqr_reproduces_table1_and_is_stable(capsys):
     code, out, _ = run(capsys, "lqr", "paper", "--toml")
     assert code == 0
-    assert "Q = diag(50, 100, 75, 300, 0.0001), R = 1  (MODEL-NOTES)" in out
+    assert "Q = diag(50, 100, 75, 300, 0.0001), R = 1  (docs/model.md)" in out
     rows = {line.split()[0]: line.split() for line in out.splitlines() if line[:2] in
             ("K1", "K2", "K3", "K4", "K5")}  # fmt: skip
     assert list(rows) == ["K1", "K2", "K3", "K4", "K5"]

@@ -194,6 +194,6 @@ def test_torque_feedback_damps_the_drillstring_mode_more_than_pi():
 def test_integral_gain_is_sqrt_q22_over_r(q, r):
     # Nothing in the reduced model depends on z2 = phi_rt - omega_d t (column 2 of A is zero),
     # so the (2, 2) entry of the Riccati equation reads (B^T S)_2^2 / r = q_2: K2 = sqrt(q2/r).
-    # Hence Table 1's K2 = 10 pins the MODEL-NOTES weights q2 = 100, r = 1.
+    # Hence Table 1's K2 = 10 pins the weights of docs/model.md q2 = 100, r = 1.
     K = design(Params.table1(), q, r)
     assert K[1] == pytest.approx(math.sqrt(q[1] / r), rel=1e-6)

@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from reference_model import lumped
 
-# Table 1 as printed (kN and GPa converted by hand), plus the MODEL-NOTES additions.
+# Table 1 as printed (kN and GPa converted by hand), plus the additions of docs/model.md.
 TABLE1_PRINTED = {
     "young_modulus": 210e9,
     "rho": 7850.0,
@@ -76,7 +76,7 @@ def test_critical_frequencies_match_section_4():
 
 def test_rop_and_depth_of_cut():
     d = Params.table1().derived()
-    # MODEL-NOTES: ~4.4 mm/s, 16 m/h
+    # docs/model.md: ~4.4 mm/s, 16 m/h
     assert d.rop == pytest.approx(4.408e-3, rel=1e-3)
     assert d.rop * 3600 == pytest.approx(15.9, abs=0.1)
     assert d.delta_c == pytest.approx(2 * math.pi * d.rop / 11.6, rel=1e-12)

@@ -7,7 +7,7 @@ the Rust conventions so that summaries can be compared:
   the collar centre in Cartesian coordinates, ``X = r cos(theta)``, ``Y = r sin(theta)``);
 * Table 1 parameters with nu = 0.3, wall restitution e = 0.5 and wall friction mu_w = 0.3;
   Appendix A lumped values; TOB ``T = F [mu f(phid) r_h + zeta sqrt(r_h delta_c)]`` (the
-  radius-scaled reading of MODEL-NOTES); the elastic moment ``k e_0 (X sin phi - Y cos phi)``
+  radius-scaled reading of docs/model.md); the elastic moment ``k e_0 (X sin phi - Y cos phi)``
   in Eq. 3 (the Rust default ``elastic_moment = true``);
 * wall contact modes as in ``rhs.rs``/``wall.rs``/``simulate.rs``: free flight with impacts
   (Eqs. 15-17, restitution on the radial velocity, rolling if the tangential impulse lies in

@@ -294,7 +294,7 @@ def _cmd_lqr(args: argparse.Namespace) -> int:
     )
     print(
         f"weights Q = diag({', '.join(f'{v:g}' for v in q)}), R = {r:g}"
-        + ("  (MODEL-NOTES)" if q == TABLE1_Q and r == TABLE1_R else "")
+        + ("  (docs/model.md)" if q == TABLE1_Q and r == TABLE1_R else "")
     )
     print()
     units = ("V/rad", "V/rad", "V s/rad", "V s/rad", "V/A")
@@ -703,7 +703,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         formatter_class=raw,
         help="design the LQR of Eq. 21, compare with Table 1",
         description="Design the LQR state feedback of Eq. 21 on the reduced model (Eqs. 18-20)"
-        " for the configuration's parameters, with the MODEL-NOTES weights"
+        " for the configuration's parameters, with the weights of docs/model.md"
         " Q = diag(50, 100, 75, 300, 1e-4), R = 1 unless given; print the gains against"
         " Table 1 and the closed-loop eigenvalues.",
         epilog="examples:\n  drillstring lqr paper\n"

@@ -1,6 +1,6 @@
 """Optimal state feedback (LQR) on the reduced linear model of the paper, Eqs. 18-20.
 
-State and input (MODEL-NOTES)::
+State and input (docs/model.md)::
 
     z = (phi - phi_rt, phi_rt - omega_d t, dphi_rt/dt - omega_d, dphi/dt - omega_d, I)
     u = V_c - K_m n omega_d
@@ -41,7 +41,7 @@ STATE_NAMES = ("phi - phi_rt", "phi_rt - omega_d t", "dphi_rt - omega_d", "dphi 
 #: Controller gains K1..K5 of Table 1 (V/rad, V/rad, V s/rad, V s/rad, V/A).
 TABLE1_GAINS = (-20.0, 10.0, 1.6, 5.7, 0.013)
 
-#: LQR weights that reproduce the Table 1 gains (MODEL-NOTES).
+#: LQR weights that reproduce the Table 1 gains (docs/model.md).
 TABLE1_Q = (50.0, 100.0, 75.0, 300.0, 1e-4)
 TABLE1_R = 1.0
 
@@ -195,7 +195,7 @@ def design(
 
 
 def design_table1() -> np.ndarray:
-    """Gains for Table 1 with the MODEL-NOTES weights; reproduces Table 1 within 2%."""
+    """Gains for Table 1 with the weights of docs/model.md; reproduces Table 1 within 2%."""
     return design(Params.table1(), TABLE1_Q, TABLE1_R)
 
 

@@ -1,5 +1,5 @@
 //! The right-hand side against an independent implementation of Eqs. 1–6 in polar
-//! coordinates, written from the paper with the MODEL-NOTES readings, and the sustained-contact
+//! coordinates, written from the paper with the readings of docs/model.md, and the sustained-contact
 //! constraint forces against the same equations with F_r, F_θ.
 
 use drillcore::model::{
@@ -75,7 +75,7 @@ fn polar_reference(
     let mm = m + m_f;
     let v = (rd * rd + r * r * thd * thd).sqrt();
     let (sn, co) = (phi - th).sin_cos();
-    // Eq. 3 (MODEL-NOTES reading of the drag moment) solved for φ̈.
+    // Eq. 3 (the drag-moment reading of docs/model.md) solved for φ̈.
     let mut lhs_rest = k_t * (phi - phirt) + c_v * phid + c_h * v * rd * p.e_0 * sn
         - c_h * v * r * thd * p.e_0 * co;
     if elastic_moment {

@@ -156,7 +156,7 @@ fn outputs_are_on_the_requested_grid_and_consistent() {
         };
         assert!((g.wob[i] - wob).abs() < 1e-6);
     }
-    // Initial state of MODEL-NOTES: WOB = F_0, steady rotation at ω_d.
+    // Initial state of docs/model.md: WOB = F_0, steady rotation at ω_d.
     assert!((sim.signals().wob[0] - p.f_0).abs() < 1e-6);
     assert!((sim.states()[0][5] - p.omega_d).abs() < 1e-12);
     assert!((sim.signals().top_torque[0] - d.c_v * p.omega_d).abs() < 1e-9);
@@ -183,7 +183,7 @@ fn integration_failure_keeps_outputs_and_reports_the_time() {
 
 #[test]
 fn literal_tob_reading_defeats_the_table1_gains() {
-    // MODEL-NOTES evidence for the radius-scaled TOB: with Eq. 11 as printed (≈ 35 kN m) the
+    // The evidence (docs/model.md) for the radius-scaled TOB: with Eq. 11 as printed (≈ 35 kN m) the
     // Table 1 controller does not stop stick–slip and bit bounce, contradicting Section 4.
     let p = Params::table1();
     let o = ModelOptions {

@@ -3,7 +3,7 @@
 
 use super::params::{Derived, Params};
 
-/// How the TOB of Eq. 11 is read (MODEL-NOTES): the length, the friction arm, that multiplies
+/// How the TOB of Eq. 11 is read (docs/model.md): the length, the friction arm, that multiplies
 /// μ f(φ̇), which Eq. 11 does not print.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum TobModel {

@@ -166,7 +166,7 @@ impl Default for ContactOptions {
     }
 }
 
-/// Initial state (MODEL-NOTES): rotating at ω_d in steady state off bottom, bit placed on
+/// Initial state (docs/model.md): rotating at ω_d in steady state off bottom, bit placed on
 /// bottom with WOB = F_0 at t = 0, a small lateral offset at rest.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct InitialConditions {
@@ -393,7 +393,7 @@ impl Model {
         }
     }
 
-    /// The initial internal state (MODEL-NOTES): φ̇ = φ̇_rt = ω_d, φ − φ_rt = −c_v ω_d / k_T,
+    /// The initial internal state (docs/model.md): φ̇ = φ̇_rt = ω_d, φ − φ_rt = −c_v ω_d / k_T,
     /// I = (c_v + c_rt) ω_d / (n K_m), the lateral offset at rest, x(0) = s(φ(0)) + F_0 / k_c,
     /// ẋ(0) = 0.
     pub fn initial_state(&self) -> State {

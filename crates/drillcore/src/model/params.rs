@@ -97,7 +97,7 @@ impl Default for Params {
 
 impl Params {
     /// The paper's Table 1 (k_c = 25 000 kN/m, F_0 = 100 kN, ω_d = 11.6 rad/s), with ν = 0.3,
-    /// e = 0.5 and μ_w = 0.3 (MODEL-NOTES).
+    /// e = 0.5 and μ_w = 0.3 (docs/model.md).
     pub fn table1() -> Self {
         Self {
             young_modulus: 210e9,

@@ -4,7 +4,7 @@
 //! Conventions: e_r points from the borehole axis to the collar geometric centre O, e_θ is e_r
 //! turned by +90°. The wall force on the collar is −F_r e_r + F_θ e_θ, applied at the contact
 //! point O + R e_r; its impulse is −P_r e_r + P_θ e_θ (P_r ≥ 0). The slip velocity of the
-//! collar surface at the contact point is v_s = r θ̇ + R φ̇ (MODEL-NOTES).
+//! collar surface at the contact point is v_s = r θ̇ + R φ̇ (docs/model.md).
 
 use nalgebra::{Matrix3, Vector3};
 
