@@ -10,6 +10,7 @@
 //! * [`formation`]: homogeneous and layered formations (interfaces along depth);
 //! * [`drive`]: motor voltage laws ([`Controller`], Eq. 21);
 //! * [`observer`]: Eq. 21 on the estimate of a surface-measurement observer, in the loop;
+//! * [`contact`]: the collar/wall contact modes and the matrices shared by rhs and wall;
 //! * [`rhs`]: the equations of motion (Eqs. 1–6) as a pure function [`accelerations`];
 //! * [`wall`]: the impact map (Eqs. 15–17) and sustained-contact mode selection;
 //! * [`simulate`](mod@simulate): the hybrid system (events, jumps), outputs, event log and summary.
@@ -17,6 +18,7 @@
 //! Every modelling decision and reading of the paper is recorded in `docs/model.md`.
 
 pub mod bit;
+pub mod contact;
 pub mod drive;
 pub mod formation;
 pub mod observer;
@@ -32,6 +34,7 @@ use crate::config::{ConfigError, RunConfig};
 use crate::integrate::SolveError;
 
 pub use bit::TobModel;
+pub use contact::WallContact;
 pub use drive::{Controller, TABLE1_GAINS};
 pub use formation::{Formation, Interface, Layer};
 pub use observer::{
@@ -41,7 +44,6 @@ pub use observer::{
 pub use params::{CriticalFrequencies, Derived, DragLength, Params};
 pub use rhs::{
     accelerations, accelerations_into, collar_kinetic_energy, total_energy, Forces, Rates,
-    WallContact,
 };
 pub use simulate::{
     derivative, simulate, simulate_formation, simulate_summary, ContactMode, ModelEvent,

@@ -39,7 +39,8 @@ use thiserror::Error;
 
 use crate::integrate::{self, Direction, Jump, System};
 
-use super::rhs::{accelerations, WallContact};
+use super::contact::WallContact;
+use super::rhs::accelerations;
 use super::simulate::{
     integrator_options, output_times, record_observed, Drillstring, Simulation, SummaryAccumulator,
 };

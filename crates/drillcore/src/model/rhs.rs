@@ -23,34 +23,9 @@
 use nalgebra::Vector3;
 
 use super::bit;
+use super::contact::{self, WallContact};
 use super::state::{idx, State};
-use super::{wall, Model};
-
-/// Contact between collar and borehole wall, as seen by the right-hand side.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum WallContact {
-    /// No wall force (free flight between impacts, or no wall at all).
-    Free,
-    /// Sustained contact, rolling without slip: r = clearance and r θ̇ + R φ̇ = 0 are held by the
-    /// constraint forces F_r, F_θ (with Baumgarte stabilisation of the drift).
-    Rolling,
-    /// Sustained contact, sliding: r = clearance held by F_r, F_θ = −μ_w F_r `direction`, where
-    /// `direction` (±1) is the sign of the slip velocity r θ̇ + R φ̇.
-    Sliding {
-        /// Sign of the slip velocity, ±1.
-        direction: f64,
-    },
-    /// Compliant wall: F_r = max(k_w (r − c) + c_w ṙ, 0) when r > c, regularised Coulomb
-    /// friction F_θ = −μ_w F_r tanh(v_s / v_eps).
-    Compliant {
-        /// Wall stiffness, N/m.
-        k_w: f64,
-        /// Wall damping, N s/m.
-        c_w: f64,
-        /// Slip-velocity scale of the friction regularisation, m/s.
-        v_eps: f64,
-    },
-}
+use super::Model;
 
 /// The forces computed on the way to the time derivative.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -216,7 +191,7 @@ pub fn accelerations_into(
             if let WallContact::Sliding { direction } = wall {
                 let mus = p.mu_w * direction;
                 // Unknowns (φ̈, a_θ, F_r); F_θ = −μ_w σ F_r.
-                let a = wall::sliding_matrix(model, sn, co, lever, mus);
+                let a = contact::sliding_matrix(model, sn, co, lever, mus);
                 let b = Vector3::new(a_r_known - m * acc_r, a_t_known, a_phi);
                 let z = a.lu().solve(&b).unwrap_or(Vector3::repeat(f64::NAN));
                 phidd = z[0];
@@ -226,7 +201,7 @@ pub fn accelerations_into(
             } else {
                 let gamma = beta;
                 // Unknowns (φ̈, F_r, F_θ); a_θ = ṙθ̇ − R φ̈ − γ v_s keeps v_s → 0.
-                let a = wall::rolling_matrix(model, sn, lever);
+                let a = contact::rolling_matrix(model, sn, lever);
                 let b = Vector3::new(
                     a_r_known - m * acc_r,
                     a_t_known - m * (rd_thd - gamma * vs),

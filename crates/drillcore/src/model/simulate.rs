@@ -7,8 +7,9 @@ use crate::integrate::dense::Dense;
 use crate::integrate::{self, Direction, Jump, Options, Stats, System};
 
 use super::bit;
+use super::contact::WallContact;
 use super::formation::{Formation, Interface};
-use super::rhs::{accelerations, accelerations_into, bit_forces, wob_at, WallContact};
+use super::rhs::{accelerations, accelerations_into, bit_forces, wob_at};
 use super::state::{idx, to_internal, to_public, State};
 use super::wall;
 use super::{Model, ModelError, ModelOptions, Params, WallModel};

@@ -6,9 +6,10 @@
 //! point O + R e_r; its impulse is −P_r e_r + P_θ e_θ (P_r ≥ 0). The slip velocity of the
 //! collar surface at the contact point is v_s = r θ̇ + R φ̇ (docs/model.md).
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
-use super::rhs::{accelerations, collar_kinetic_energy, WallContact};
+use super::contact::{rolling_matrix, sliding_matrix, WallContact};
+use super::rhs::{accelerations, collar_kinetic_energy};
 use super::state::{idx, State};
 use super::Model;
 
@@ -74,50 +75,6 @@ pub struct ImpactOutcome {
     pub energy_before: f64,
     /// See `energy_before`.
     pub energy_after: f64,
-}
-
-/// Coefficients of the rolling problem, unknowns (Δφ̇, P_r, P_θ) of an impact or (φ̈, F_r, F_θ)
-/// of sustained contact: the impact equations (15)–(17) are the time integrals of the contact
-/// equations, so both linear systems share this matrix and differ in their right-hand sides.
-/// `sn` = sin(φ − θ), `lever` = R − e_0 cos(φ − θ).
-pub(crate) fn rolling_matrix(model: &Model, sn: f64, lever: f64) -> Matrix3<f64> {
-    let m = model.derived.m_lat;
-    let e0 = model.params.e_0;
-    Matrix3::new(
-        -m * e0 * sn,
-        1.0,
-        0.0,
-        -m * lever,
-        0.0,
-        -1.0,
-        model.derived.j,
-        e0 * sn,
-        -lever,
-    )
-}
-
-/// Coefficients of the sliding problem with F_θ = −μσ F_r, unknowns (Δφ̇, r Δθ̇, P_r) of an
-/// impact or (φ̈, a_θ, F_r) of sustained contact (see [`rolling_matrix`]); `co` = cos(φ − θ).
-pub(crate) fn sliding_matrix(
-    model: &Model,
-    sn: f64,
-    co: f64,
-    lever: f64,
-    mu_sigma: f64,
-) -> Matrix3<f64> {
-    let m = model.derived.m_lat;
-    let e0 = model.params.e_0;
-    Matrix3::new(
-        -m * e0 * sn,
-        0.0,
-        1.0,
-        m * e0 * co,
-        m,
-        mu_sigma,
-        model.derived.j,
-        0.0,
-        e0 * sn + mu_sigma * lever,
-    )
 }
 
 /// Velocity jumps of one impact for the rolling ansatz (v_s⁺ = 0): returns (Δφ̇, P_r, P_θ).
