@@ -9,7 +9,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use drillcore::batch::{run_batch, Case};
 use drillcore::integrate::dopri5::Dopri5;
 use drillcore::integrate::{Options, System};
-use drillcore::model::simulate::Drillstring;
+use drillcore::model::Drillstring;
 use drillcore::model::{
     simulate, simulate_summary, Controller, Formation, Model, ModelOptions, Params,
 };

@@ -3,7 +3,7 @@
 //! `cargo run --release -p drillcore --example model_rhs_timing`
 
 use drillcore::integrate::System;
-use drillcore::model::simulate::Drillstring;
+use drillcore::model::Drillstring;
 use drillcore::model::{Model, ModelOptions, Params};
 
 fn main() {

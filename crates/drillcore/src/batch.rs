@@ -23,7 +23,8 @@ use thiserror::Error;
 
 use crate::config::{schema, ConfigError, Field, Kind, RunConfig, Value};
 use crate::model::formation::{resolve, LayerTemplate, LAYER_FIELDS};
-use crate::model::simulate::{simulate_summary_with, Sample};
+use crate::model::simulate::simulate_summary_with;
+use crate::model::summary::Sample;
 use crate::model::{Formation, ModelError, ModelOptions, Params, RunSummary};
 
 /// One case of a batch.
@@ -528,7 +529,7 @@ pub fn run_overrides(
 
 /// The times of a batch series: the output grid of `cfg` decimated by `every`.
 pub fn series_times(cfg: &RunConfig, every: usize) -> Vec<f64> {
-    crate::model::simulate::output_times(cfg.run.t_end, cfg.run.dt)
+    crate::model::outputs::output_times(cfg.run.t_end, cfg.run.dt)
         .into_iter()
         .step_by(every.max(1))
         .collect()

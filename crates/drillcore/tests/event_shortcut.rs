@@ -3,7 +3,7 @@
 //! bitwise the same outputs, events and counters.
 
 use drillcore::integrate::{self, Direction, Jump, Options, System};
-use drillcore::model::simulate::Drillstring;
+use drillcore::model::Drillstring;
 use drillcore::model::{Controller, Model, ModelOptions, Params, State};
 
 /// `Drillstring` without the shortcut (the trait's default, `false`).

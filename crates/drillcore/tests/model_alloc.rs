@@ -4,7 +4,7 @@ mod common;
 
 use common::allocations;
 use drillcore::integrate::System;
-use drillcore::model::simulate::Drillstring;
+use drillcore::model::Drillstring;
 use drillcore::model::{to_internal, Model, ModelOptions, Params, WallContact};
 
 #[test]

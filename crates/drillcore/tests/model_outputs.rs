@@ -4,11 +4,11 @@
 //! it streamed its summary, including the wall mode (sustained contact) and the layer in
 //! force at each sample.
 
-use drillcore::model::simulate::{EventCounts, Sample, SummaryAccumulator};
 use drillcore::model::{
     bit, simulate, simulate_formation, to_public, Controller, Formation, Layer, ModelOptions,
     Params, Simulation, Summary,
 };
+use drillcore::model::{EventCounts, Sample, SummaryAccumulator};
 
 /// The summary of `sim` recomputed from its derived signals and states.
 fn summary_from_signals(p: &Params, sim: &Simulation) -> Summary {

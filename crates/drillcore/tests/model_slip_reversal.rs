@@ -11,7 +11,7 @@
 //! (g = σ v_s + 4 v_stick, falling) now re-chooses the contact mode.
 
 use drillcore::integrate;
-use drillcore::model::simulate::Drillstring;
+use drillcore::model::Drillstring;
 use drillcore::model::WallContact;
 use drillcore::model::{
     simulate_formation, wall, Controller, Formation, Layer, ModelOptions, Params,

@@ -13,7 +13,10 @@
 //! * [`contact`]: the collar/wall contact modes and the matrices shared by rhs and wall;
 //! * [`rhs`]: the equations of motion (Eqs. 1–6) as a pure function [`accelerations`];
 //! * [`wall`]: the impact map (Eqs. 15–17) and sustained-contact mode selection;
-//! * [`simulate`](mod@simulate): the hybrid system (events, jumps), outputs, event log and summary.
+//! * [`hybrid`]: the hybrid system (modes, event functions, jump maps);
+//! * [`log`]: the event log; [`outputs`]: stored outputs and derived signals;
+//!   [`summary`]: the run summary;
+//! * [`simulate`](mod@simulate): whole runs, summary-only runs, the public-order derivative.
 //!
 //! Every modelling decision and reading of the paper is recorded in `docs/model.md`.
 
@@ -21,11 +24,15 @@ pub mod bit;
 pub mod contact;
 pub mod drive;
 pub mod formation;
+pub mod hybrid;
+pub mod log;
 pub mod observer;
+pub mod outputs;
 pub mod params;
 pub mod rhs;
 pub mod simulate;
 pub mod state;
+pub mod summary;
 pub mod wall;
 
 use thiserror::Error;
@@ -37,19 +44,23 @@ pub use bit::TobModel;
 pub use contact::WallContact;
 pub use drive::{Controller, TABLE1_GAINS};
 pub use formation::{Formation, Interface, Layer};
+pub use hybrid::Drillstring;
+pub use log::{ContactMode, EventCounts, ModelEvent};
 pub use observer::{
     simulate_observed, simulate_observed_formation, ObservedDrillstring, ObserverController,
     ObserverError, ObserverStart,
 };
+pub use outputs::{output_times, Signals, Simulation};
 pub use params::{CriticalFrequencies, Derived, DragLength, Params};
 pub use rhs::{
     accelerations, accelerations_into, collar_kinetic_energy, total_energy, Forces, Rates,
 };
 pub use simulate::{
-    derivative, simulate, simulate_formation, simulate_summary, ContactMode, ModelEvent,
-    RunSummary, Signals, Simulation, Summary,
+    derivative, derivative_with, simulate, simulate_formation, simulate_summary,
+    simulate_summary_with,
 };
 pub use state::{to_internal, to_public, State, PUBLIC_NAMES};
+pub use summary::{RunSummary, Sample, Summary, SummaryAccumulator, STICK_SPEED};
 
 /// Errors of the drillstring model.
 #[derive(Clone, Debug, Error, PartialEq)]

@@ -40,11 +40,12 @@ use thiserror::Error;
 use crate::integrate::{self, Direction, Jump, System};
 
 use super::contact::WallContact;
+use super::hybrid::Drillstring;
+use super::outputs::{output_times, record_observed, Simulation};
 use super::rhs::accelerations;
-use super::simulate::{
-    integrator_options, output_times, record_observed, Drillstring, Simulation, SummaryAccumulator,
-};
+use super::simulate::integrator_options;
 use super::state::{idx, State};
+use super::summary::SummaryAccumulator;
 use super::{Controller, Formation, Model, ModelError, ModelOptions, Params};
 
 /// Number of model states (the first components of [`ObservedState`]).

@@ -1,0 +1,245 @@
+//! The stored outputs of a run (internal states and wall modes on the output grid) and the
+//! signals derived from them on request.
+
+use crate::integrate::Stats;
+
+use super::contact::WallContact;
+use super::hybrid::{lateral_r, reported_mode, rhs_contact, Drillstring};
+use super::log::ModelEvent;
+use super::rhs::{accelerations, bit_forces};
+use super::state::{idx, to_public, State};
+use super::summary::{sample, top_torque, Sample, Summary};
+use super::{Model, ModelError};
+
+/// Derived signals at the output times.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Signals {
+    /// WOB F (Eq. 9), N.
+    pub wob: Vec<f64>,
+    /// TOB T (Eq. 11), N m.
+    pub tob: Vec<f64>,
+    /// Top torque k_T (φ_rt − φ), N m.
+    pub top_torque: Vec<f64>,
+    /// Motor voltage V_c, V.
+    pub v_c: Vec<f64>,
+    /// Motor current I, A.
+    pub current: Vec<f64>,
+    /// Bit speed φ̇, rad/s.
+    pub bit_speed: Vec<f64>,
+    /// Rotary table speed φ̇_rt, rad/s.
+    pub table_speed: Vec<f64>,
+    /// Lateral displacement r, m.
+    pub lateral_r: Vec<f64>,
+    /// Wall contact normal force F_r, N (0 in free flight).
+    pub wall_force: Vec<f64>,
+    /// Contact mode code ([`ContactMode::code`](super::ContactMode::code)).
+    pub contact_mode: Vec<u8>,
+    /// Bit speed estimated by the observer, ω_d + ẑ_4, rad/s (`observer::simulate_observed`);
+    /// empty for the other controllers.
+    pub bit_speed_estimate: Vec<f64>,
+}
+
+impl Signals {
+    /// Empty signals with room for `n` samples (not the observer estimate, which only
+    /// observer runs fill).
+    fn with_capacity(n: usize) -> Self {
+        let v = || Vec::with_capacity(n);
+        Self {
+            wob: v(),
+            tob: v(),
+            top_torque: v(),
+            v_c: v(),
+            current: v(),
+            bit_speed: v(),
+            table_speed: v(),
+            lateral_r: v(),
+            wall_force: v(),
+            contact_mode: Vec::with_capacity(n),
+            bit_speed_estimate: Vec::new(),
+        }
+    }
+}
+
+/// The result of [`simulate`](super::simulate()).
+///
+/// While integrating, a run stores per output time only the internal state and the wall mode
+/// (and the controller's own outputs for the observer loop); the public polar states and the
+/// derived signals are computed from them on request ([`Simulation::states`],
+/// [`Simulation::signals`]), with the same expressions the run itself uses, so a caller pays
+/// for what it reads.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Simulation {
+    /// Output times reached, s.
+    pub t: Vec<f64>,
+    /// Internal states ([`State`] order, lateral motion in Cartesian coordinates) at `t`.
+    pub y: Vec<State>,
+    /// Hybrid wall mode at each output time (before any jump at that time).
+    wall: Vec<SampleWall>,
+    /// The model in force from each sample index on (a new entry per formation layer).
+    models: Vec<ModelSpan>,
+    /// Motor voltage and estimated bit speed at `t` for a controller with its own states (the
+    /// observer loop); empty otherwise.
+    observed: Observed,
+    /// Event log in time order.
+    pub events: Vec<ModelEvent>,
+    /// Integrator statistics (zero if the integration failed).
+    pub stats: Stats,
+    /// Summary over the outputs computed.
+    pub summary: Summary,
+    /// F̄ of Eq. 8, N.
+    pub f_bar: f64,
+    /// Impacts that fell back to the frictionless map (see `wall::impact`).
+    pub frictionless_fallbacks: usize,
+    /// `None` if the run reached `t_end`; otherwise why and when it stopped
+    /// ([`ModelError::time`]). The outputs and events up to the failure are kept.
+    pub failure: Option<ModelError>,
+}
+
+/// The hybrid wall mode of one output sample (the compact form of [`WallContact`]; a
+/// compliant wall's law comes from the model options).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum SampleWall {
+    Free,
+    Rolling,
+    SlidingPositive,
+    SlidingNegative,
+}
+
+impl SampleWall {
+    fn of(w: WallContact) -> Self {
+        match w {
+            WallContact::Rolling => Self::Rolling,
+            WallContact::Sliding { direction } if direction > 0.0 => Self::SlidingPositive,
+            WallContact::Sliding { .. } => Self::SlidingNegative,
+            WallContact::Free | WallContact::Compliant { .. } => Self::Free,
+        }
+    }
+
+    fn contact(self) -> WallContact {
+        match self {
+            Self::Free => WallContact::Free,
+            Self::Rolling => WallContact::Rolling,
+            Self::SlidingPositive => WallContact::Sliding { direction: 1.0 },
+            Self::SlidingNegative => WallContact::Sliding { direction: -1.0 },
+        }
+    }
+}
+
+/// The model (layer properties) in force from sample `from` on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct ModelSpan {
+    from: usize,
+    layer: usize,
+    model: Model,
+}
+
+/// Controller outputs computed outside the model (the observer loop).
+#[derive(Clone, Debug, Default, PartialEq)]
+struct Observed {
+    v_c: Vec<f64>,
+    bit_speed_estimate: Vec<f64>,
+}
+
+impl Simulation {
+    /// An empty simulation with room for `n` output samples.
+    pub(crate) fn with_capacity(n: usize, f_bar: f64) -> Self {
+        Self {
+            t: Vec::with_capacity(n),
+            y: Vec::with_capacity(n),
+            wall: Vec::with_capacity(n),
+            f_bar,
+            ..Default::default()
+        }
+    }
+
+    /// Stores the output sample (t, y) of system `s` (its wall mode and, at a layer change,
+    /// its model).
+    pub(crate) fn record(&mut self, s: &Drillstring, t: f64, y: &State) {
+        if self.models.last().is_none_or(|m| m.layer != s.layer) {
+            self.models.push(ModelSpan {
+                from: self.t.len(),
+                layer: s.layer,
+                model: s.model,
+            });
+        }
+        self.t.push(t);
+        self.y.push(*y);
+        self.wall.push(SampleWall::of(s.wall));
+    }
+
+    /// The states in public order `[r, ṙ, θ, θ̇, φ, φ̇, φ_rt, φ̇_rt, I, x, ẋ]` at `t`
+    /// ([`to_public`] of [`Simulation::y`]).
+    pub fn states(&self) -> Vec<[f64; 11]> {
+        self.y.iter().map(to_public).collect()
+    }
+
+    /// The derived signals at `t`: Eq. 9 WOB, Eq. 11 TOB, top torque, V_c, I, speeds, r, the
+    /// wall force (from the right-hand side in sustained contact) and the contact mode, each
+    /// with the model and wall mode of its sample.
+    pub fn signals(&self) -> Signals {
+        let n = self.t.len();
+        let mut g = Signals::with_capacity(n);
+        for (k, span) in self.models.iter().enumerate() {
+            let to = self.models.get(k + 1).map_or(n, |next| next.from);
+            let m = &span.model;
+            for i in span.from..to {
+                let (t, y) = (self.t[i], &self.y[i]);
+                let contact = rhs_contact(m, self.wall[i].contact());
+                let v_c = match self.observed.v_c.get(i) {
+                    Some(&v) => v,
+                    None => m.options.controller.voltage(&m.params, &m.derived, t, y),
+                };
+                // In free flight the wall force is zero and only the bit forces are needed.
+                let (wob, tob, f_r) = match contact {
+                    WallContact::Free => {
+                        let (wob, tob) = bit_forces(m, y, libm::sin(y[idx::PHI]));
+                        (wob, tob, 0.0)
+                    }
+                    contact => {
+                        let f = accelerations(m, t, y, v_c, contact).forces;
+                        (f.wob, f.tob, f.f_r)
+                    }
+                };
+                g.wob.push(wob);
+                g.tob.push(tob);
+                g.top_torque.push(top_torque(m, y));
+                g.v_c.push(v_c);
+                g.current.push(y[idx::CURRENT]);
+                g.bit_speed.push(y[idx::PHI_DOT]);
+                g.table_speed.push(y[idx::PHI_RT_DOT]);
+                g.lateral_r.push(lateral_r(y));
+                g.wall_force.push(f_r);
+                g.contact_mode.push(reported_mode(m, contact, y).code());
+            }
+        }
+        g.bit_speed_estimate
+            .clone_from(&self.observed.bit_speed_estimate);
+        g
+    }
+}
+
+/// Output grid 0, dt, 2dt, … ≤ t_end, with t_end appended when it is not on the grid.
+pub fn output_times(t_end: f64, dt: f64) -> Vec<f64> {
+    let n = (t_end / dt + 1e-9).floor() as usize;
+    let mut t: Vec<f64> = (0..=n).map(|k| (k as f64 * dt).min(t_end)).collect();
+    if t_end - t[n] > 1e-9 * dt {
+        t.push(t_end);
+    }
+    t
+}
+
+/// Stores the output sample (t, y) of the observer loop, with the observer's motor voltage
+/// `v_c` and bit-speed estimate, and returns the sample the summary uses.
+pub(crate) fn record_observed(
+    sim: &mut Simulation,
+    s: &Drillstring,
+    t: f64,
+    y: &State,
+    v_c: f64,
+    bit_speed_estimate: f64,
+) -> Sample {
+    sim.record(s, t, y);
+    sim.observed.v_c.push(v_c);
+    sim.observed.bit_speed_estimate.push(bit_speed_estimate);
+    sample(s, t, y)
+}
