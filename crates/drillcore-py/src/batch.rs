@@ -214,9 +214,10 @@ pub fn simulate_batch<'py>(
         _ => ov,
     };
     let spec = series.map(|d| read_series(d, &ov)).transpose()?;
-    let results = py
-        .detach(|| run_overrides(&cfg, &ov, &formations, threads, spec.as_ref()))
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let results = crate::interrupt::detached(py, |cancel| {
+        run_overrides(&cfg, &ov, &formations, threads, spec.as_ref(), cancel)
+    })?
+    .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     let out = columns_of(py, &results)?;
     if let Some(spec) = &spec {
         let t = series_times(&cfg, spec.every);

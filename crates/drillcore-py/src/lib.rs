@@ -9,6 +9,7 @@
 
 mod batch;
 mod convert;
+mod interrupt;
 mod observer;
 mod outputs;
 
@@ -35,13 +36,19 @@ fn simulate<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let cfg = run_config(config)?;
     let formation = resolve(&batch::config_formation(config)?, &cfg.params);
-    let (params, opts) = (cfg.params, cfg.model_options());
+    let (params, mut opts) = (cfg.params, cfg.model_options());
     let observer = observer.filter(|o| !o.is_empty());
     let sim = match (cfg.observer_gains(), observer) {
-        (None, None) => py.detach(|| model::simulate_formation(&params, &opts, &formation)),
+        (None, None) => interrupt::detached(py, |cancel| {
+            opts.cancel = cancel;
+            model::simulate_formation(&params, &opts, &formation)
+        })?,
         (Some(k), Some(obs)) => {
             let obs = observer::observer_config(obs, k)?;
-            py.detach(|| model::simulate_observed_formation(&params, &opts, &formation, &obs))
+            interrupt::detached(py, |cancel| {
+                opts.cancel = cancel;
+                model::simulate_observed_formation(&params, &opts, &formation, &obs)
+            })?
         }
         (gains, _) => {
             let message = match gains {

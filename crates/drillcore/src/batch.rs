@@ -22,6 +22,7 @@ use rayon::prelude::*;
 use thiserror::Error;
 
 use crate::config::{schema, ConfigError, Field, Kind, RunConfig, Value};
+use crate::integrate::Cancel;
 use crate::model::formation::{resolve, LayerTemplate, LAYER_FIELDS};
 use crate::model::simulate::simulate_summary_with;
 use crate::model::summary::Sample;
@@ -502,13 +503,15 @@ impl CaseFormations {
 /// Runs the cases of `overrides` on `base` (summary only, in parallel), each with its
 /// formation from `formations`; a case whose configuration is invalid is recorded as
 /// `invalid_config` naming the key and its range. `lqr_observer` needs the observer (not yet
-/// in the batch engine) and is recorded as invalid.
+/// in the batch engine) and is recorded as invalid. With `cancel` set, the cases still
+/// running stop at their next step (`interrupted`).
 pub fn run_overrides(
     base: &RunConfig,
     overrides: &Overrides,
     formations: &CaseFormations,
     threads: usize,
     series: Option<&SeriesSpec>,
+    cancel: Option<Cancel>,
 ) -> Result<Vec<CaseResult>, BatchError> {
     run_batch_series(overrides.n_cases(), threads, series, |i| {
         let cfg = overrides.case(base, i)?;
@@ -522,7 +525,10 @@ pub fn run_overrides(
         Ok(Case {
             formation: resolve(formations.template(i), &cfg.params),
             params: cfg.params,
-            options: cfg.model_options(),
+            options: ModelOptions {
+                cancel,
+                ..cfg.model_options()
+            },
         })
     })
 }

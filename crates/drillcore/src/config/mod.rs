@@ -518,6 +518,7 @@ impl RunConfig {
             max_step: s.max_step,
             event_samples: s.event_samples,
             max_steps: s.max_steps,
+            cancel: None,
         }
     }
 }

@@ -46,6 +46,12 @@ pub enum SolveError {
         /// Time of the last finite state.
         t: f64,
     },
+    /// A stop was requested through [`Options::cancel`](crate::integrate::Options::cancel).
+    #[error("interrupted at t = {t}")]
+    Interrupted {
+        /// Time reached.
+        t: f64,
+    },
     /// The step size fell below the floor (`Options::min_step`, or 10 ulp of `t`).
     #[error("step size {h:e} too small at t = {t}")]
     StepSizeTooSmall {
@@ -80,6 +86,7 @@ impl SolveError {
     pub fn time(&self) -> Option<f64> {
         match *self {
             SolveError::NonFinite { t }
+            | SolveError::Interrupted { t }
             | SolveError::StepSizeTooSmall { t, .. }
             | SolveError::TooManySteps { t, .. }
             | SolveError::EventAccumulation { t, .. } => Some(t),

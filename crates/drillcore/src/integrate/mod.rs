@@ -1,6 +1,7 @@
 //! Adaptive explicit Runge–Kutta integration of hybrid systems.
 //!
 //! The pieces, one concept per module:
+//! * [`cancel`]: a flag that stops an integration from another thread;
 //! * [`system`]: the [`System`] trait a user implements (right-hand side, events, jump map);
 //! * [`tableau`]: the Dormand–Prince 5(4) coefficients and their self-checks;
 //! * [`dense`]: the 4th-order continuous extension used for output and event location;
@@ -14,6 +15,7 @@
 //! two consecutive samples is not seen. Explicit DP5 is not meant for stiff problems; stiffness
 //! is detected (Hairer's test) and reported in [`Stats::stiff`], not cured.
 
+pub mod cancel;
 pub mod controller;
 pub mod dense;
 pub mod dopri5;
@@ -23,6 +25,7 @@ pub mod solve;
 pub mod system;
 pub mod tableau;
 
+pub use cancel::Cancel;
 pub use error::SolveError;
 pub use solve::{solve, solve_dense, EventHit, Options, Outcome, Solution, Stats, Termination};
 pub use system::{Direction, Jump, System};

@@ -3,6 +3,7 @@
 
 use nalgebra::SVector;
 
+use super::cancel::Cancel;
 use super::dopri5::Dopri5;
 use super::error::SolveError;
 use super::events::{self, EventScratch, Guard};
@@ -36,6 +37,8 @@ pub struct Options<const N: usize> {
     pub zeno_window: f64,
     /// Run Hairer's stiffness test every this many accepted steps, `0` = never.
     pub stiffness_check: usize,
+    /// A flag that stops the integration at its next step ([`SolveError::Interrupted`]).
+    pub cancel: Option<Cancel>,
 }
 
 impl<const N: usize> Options<N> {
@@ -53,6 +56,7 @@ impl<const N: usize> Options<N> {
             zeno_events: 100,
             zeno_window: 1e-6,
             stiffness_check: 1000,
+            cancel: None,
         }
     }
 
@@ -247,6 +251,9 @@ pub fn solve<const N: usize, S: System<N>>(
     sys.events(t0, &y0, &mut scratch.g_prev);
 
     while stepper.t < t_end {
+        if opts.cancel.is_some_and(|c| c.requested()) {
+            return Err(SolveError::Interrupted { t: stepper.t });
+        }
         stepper.step(sys, t_end, opts)?;
         if n_events > 0 {
             sys.events(stepper.t, &stepper.y, &mut scratch.g_end);

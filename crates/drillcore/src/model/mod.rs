@@ -38,7 +38,7 @@ pub mod wall;
 use thiserror::Error;
 
 use crate::config::{ConfigError, RunConfig};
-use crate::integrate::SolveError;
+use crate::integrate::{Cancel, SolveError};
 
 pub use bit::TobModel;
 pub use contact::WallContact;
@@ -110,7 +110,7 @@ impl ModelError {
 
     /// A short machine-readable name: `invalid_config` for parameters, options and layers;
     /// for integration failures `step_size_too_small`, `too_many_steps`,
-    /// `event_accumulation`, `non_finite` or `invalid_input`.
+    /// `event_accumulation`, `non_finite`, `interrupted` or `invalid_input`.
     pub fn kind(&self) -> &'static str {
         use crate::integrate::SolveError as S;
         match self {
@@ -122,6 +122,7 @@ impl ModelError {
             ModelError::Solve(S::TooManySteps { .. }) => "too_many_steps",
             ModelError::Solve(S::EventAccumulation { .. }) => "event_accumulation",
             ModelError::Solve(S::NonFinite { .. }) => "non_finite",
+            ModelError::Solve(S::Interrupted { .. }) => "interrupted",
             ModelError::Solve(_) => "invalid_input",
         }
     }
@@ -237,6 +238,9 @@ pub struct ModelOptions {
     pub event_samples: usize,
     /// Step budget. Default 10 000 000.
     pub max_steps: usize,
+    /// A flag that stops the run at its next step (the outputs so far are kept and the
+    /// failure is `interrupted`). Default none.
+    pub cancel: Option<Cancel>,
 }
 
 impl Default for ModelOptions {

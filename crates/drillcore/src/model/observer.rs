@@ -457,6 +457,9 @@ pub fn simulate_observed_formation(
     sim.events = std::mem::take(&mut sys.inner.log);
     sim.frictionless_fallbacks = sys.inner.frictionless_fallbacks;
     sim.summary = acc.finish(&sys.inner.counts);
+    sim.failure = sim
+        .failure
+        .or_else(|| super::simulate::non_finite(&sim.summary, acc.t_last));
     Ok(sim)
 }
 

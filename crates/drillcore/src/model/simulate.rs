@@ -9,7 +9,7 @@ use super::hybrid::Drillstring;
 use super::outputs::{output_times, Simulation};
 use super::rhs::accelerations;
 use super::state::{idx, to_internal, State};
-use super::summary::{sample, RunSummary, Sample, SummaryAccumulator};
+use super::summary::{sample, RunSummary, Sample, Summary, SummaryAccumulator};
 use super::{Model, ModelError, ModelOptions, Params};
 
 /// Integrator options of a run (shared with wrapper systems of more states).
@@ -18,6 +18,7 @@ pub(crate) fn integrator_options<const N: usize>(opts: &ModelOptions) -> Options
     iopts.max_step = opts.max_step;
     iopts.event_samples = opts.event_samples;
     iopts.max_steps = opts.max_steps;
+    iopts.cancel = opts.cancel;
     // Ordinary event bursts (wall hit + mode change at one instant) are not accumulation; a
     // genuine Zeno sequence is caught by the chatter logic long before this.
     iopts.zeno_events = 1000;
@@ -59,7 +60,15 @@ pub fn simulate_formation(
     sim.events = std::mem::take(&mut sys.log);
     sim.frictionless_fallbacks = sys.frictionless_fallbacks;
     sim.summary = acc.finish(&sys.counts);
+    sim.failure = sim.failure.or_else(|| non_finite(&sim.summary, acc.t_last));
     Ok(sim)
+}
+
+/// A summary with a non-finite metric is a failed run (`non_finite` at the last output time).
+pub(crate) fn non_finite(summary: &Summary, t_last: f64) -> Option<ModelError> {
+    summary
+        .first_non_finite()
+        .map(|_| ModelError::Solve(integrate::SolveError::NonFinite { t: t_last }))
 }
 
 /// Runs `formation` like [`simulate_formation`] but keeps only the summary ([`RunSummary`]).
@@ -104,6 +113,7 @@ pub fn simulate_summary_with(
         Err(e) => out.failure = Some(ModelError::Solve(e)),
     }
     out.summary = acc.finish(&sys.counts);
+    out.failure = out.failure.or_else(|| non_finite(&out.summary, acc.t_last));
     Ok(out)
 }
 

@@ -60,6 +60,15 @@ impl Summary {
         ]
     }
 
+    /// The first float metric that is not finite, if any (a run that produced one has
+    /// failed, whatever the integrator said).
+    pub fn first_non_finite(&self) -> Option<&'static str> {
+        self.floats()
+            .into_iter()
+            .find(|(_, v)| !v.is_finite())
+            .map(|(name, _)| name)
+    }
+
     /// The count metrics by name.
     pub fn counts(&self) -> [(&'static str, usize); 2] {
         [
