@@ -9,7 +9,33 @@
 //! * [`batch`] — many summary-only runs in parallel (rayon), failures recorded per case.
 //!
 //! All quantities are SI (m, kg, s, N, rad, V, A).
+//!
+//! ## Example
+//!
+//! The paper's Table 1 case for 30 s, open loop (constant drive voltage) and with the LQR
+//! state feedback of Eq. 21 and the Table 1 gains:
+//!
+//! ```
+//! use drillcore::model::{simulate, Controller, ModelOptions, Params};
+//!
+//! let params = Params::table1();
+//! let open = simulate(&params, &ModelOptions::default())?;
+//! let lqr = ModelOptions { controller: Controller::table1_state_feedback(), ..Default::default() };
+//! let closed = simulate(&params, &lqr)?;
+//!
+//! // Open loop: stick-slip (the bit stops) and bit bounce (the bit lifts off).
+//! assert!(open.summary.min_bit_speed < 0.1 && open.summary.n_lift_offs > 0);
+//! // The LQR removes both; the bit keeps turning.
+//! assert!(closed.summary.min_bit_speed > 0.1 && closed.summary.n_lift_offs == 0);
+//! # Ok::<(), drillcore::model::ModelError>(())
+//! ```
 
 pub mod batch;
 pub mod integrate;
 pub mod model;
+
+/// The examples of the crate's `README.md`, compiled and run as doctests so that it cannot
+/// drift from the code.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -57,6 +57,15 @@ impl<const N: usize> Options<N> {
     }
 
     /// Checks every field against its documented range.
+    ///
+    /// ```
+    /// use drillcore::integrate::{Options, SolveError};
+    ///
+    /// let mut opts = Options::<2>::new(1e-8, 1e-10);
+    /// assert!(opts.validate().is_ok());
+    /// opts.max_steps = 0;
+    /// assert!(matches!(opts.validate(), Err(SolveError::InvalidOption { name: "max_steps", .. })));
+    /// ```
     pub fn validate(&self) -> Result<(), SolveError> {
         let bad = |name, value, allowed| {
             Err(SolveError::InvalidOption {
