@@ -1,10 +1,13 @@
 """The paper's figures (Figs. 2-11) for one run, and overlays for comparing runs.
 
 Each panel function draws into a given matplotlib ``Axes`` (or a new one) and returns it; each
-figure function returns a :class:`matplotlib.figure.Figure`. Figures are built with the
-object-oriented API (``Figure()``, not ``pyplot``), so nothing here needs a display or a
-particular backend, no global figure list grows in a long script, and a returned figure shows
-once in Jupyter. To draw into your own ``pyplot`` layout, pass ``ax=``::
+figure function returns an :class:`InlineFigure` (a :class:`matplotlib.figure.Figure`).
+Figures are built with the object-oriented API (not ``pyplot``), so nothing here needs a
+display or a particular backend and no global figure list grows in a long script. In Jupyter a
+figure that ends a cell shows inline, once, with no ``%matplotlib`` magic (it has a PNG repr),
+and ``fig.show()`` displays it there; elsewhere ``fig.show()`` hands it to ``pyplot`` and its
+GUI backend. :func:`figure_set` returns a :class:`FigureSet`, which shows all its figures. To
+draw into your own ``pyplot`` layout, pass ``ax=``::
 
     import drillstring as ds
     from drillstring import plot
@@ -28,16 +31,22 @@ Fig. 6 / 11   | lateral motion    | :func:`plot_lateral` (r(t)) and :func:`plot_
 
 from __future__ import annotations
 
+import io
+import sys
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
-from matplotlib.patches import Circle
 
+from ._extras import require
 from .params import Params
+
+require("matplotlib", "plot", "drillstring.plot")
+
+from matplotlib.axes import Axes  # noqa: E402 (after the check that names the extra)
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
 
 if TYPE_CHECKING:
     from .config import Config
@@ -45,6 +54,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FIGURE_NAMES",
+    "FigureSet",
+    "InlineFigure",
     "case_title",
     "compare_figure",
     "controller_label",
@@ -89,6 +100,66 @@ _CONTROLLER_NAMES = {
 }
 
 
+# --- display ------------------------------------------------------------------------------------
+
+
+def _ipython_kernel() -> Any:
+    """The running IPython kernel's shell (Jupyter), or None (a script, a terminal)."""
+    ipython = sys.modules.get("IPython")  # never imported here: only if the user's session has
+    shell = ipython.get_ipython() if ipython is not None else None
+    return shell if getattr(shell, "kernel", None) is not None else None
+
+
+class InlineFigure(Figure):
+    """A :class:`matplotlib.figure.Figure` that displays itself without ``pyplot``.
+
+    IPython shows an object by its ``_repr_png_`` when no formatter is registered for its type
+    (``%matplotlib inline`` registers one for every Figure; either way the figure shows once).
+    """
+
+    def _repr_png_(self) -> bytes:
+        """The figure as PNG bytes, at the ``savefig.dpi`` of the matplotlib settings."""
+        buf = io.BytesIO()
+        self.savefig(buf, format="png")
+        return buf.getvalue()
+
+    def show(self, warn: bool = True) -> None:
+        """In Jupyter, displays the figure in the output of the cell. Elsewhere hands it to
+        ``pyplot`` (matplotlib ≥ 3.11 adopts a figure it did not make) and shows its window as
+        :meth:`matplotlib.figure.Figure.show` does with a GUI backend (non-blocking: end a
+        script with ``matplotlib.pyplot.show()``)."""
+        if _ipython_kernel() is not None:
+            from IPython.display import display
+
+            display(self)
+            return
+        if self.canvas.manager is None:
+            import matplotlib.pyplot as plt
+
+            try:
+                plt.figure(self)
+            except ValueError as exc:
+                raise RuntimeError(
+                    "fig.show() outside Jupyter needs matplotlib >= 3.11 (older versions cannot"
+                    " hand a figure to pyplot); save it with fig.savefig(path) instead"
+                ) from exc
+        super().show(warn)
+
+
+class FigureSet(dict[str, InlineFigure]):
+    """The figures of :func:`figure_set` by name; in Jupyter, as the last expression of a cell,
+    displays each figure in turn (one ``image/png`` output each)."""
+
+    def _ipython_display_(self) -> None:
+        for fig in self.values():
+            fig.show()
+
+    def show(self) -> None:
+        """Shows every figure (:meth:`InlineFigure.show`)."""
+        for fig in self.values():
+            fig.show()
+
+
 # --- titles -------------------------------------------------------------------------------------
 
 
@@ -131,7 +202,7 @@ def _status(res: Result) -> str:
 def _axes(ax: Axes | None) -> Axes:
     if ax is not None:
         return ax
-    fig = Figure(figsize=(8, 3.2), layout="constrained")
+    fig = InlineFigure(figsize=(8, 3.2), layout="constrained")
     return fig.add_subplot()
 
 
@@ -291,7 +362,7 @@ def _paper_number(name: str, res: Result) -> str:
     return f"cf. Fig. {open_fig if res.config.controller.kind == 'open_loop' else closed_fig}"
 
 
-def figure_set(res: Result, title: str | None = None) -> dict[str, Figure]:
+def figure_set(res: Result, title: str | None = None) -> FigureSet:
     """The paper's figure set for one run, one Figure each: ``speeds``, ``wob``, ``torque``,
     ``axial`` and ``lateral`` (r(t) above the orbit), as in Figs. 2-6 / 7-11.
 
@@ -302,7 +373,7 @@ def figure_set(res: Result, title: str | None = None) -> dict[str, Figure]:
         The case; default :func:`case_title` of the run's configuration.
     """
     title = (title or case_title(res.config)) + _status(res)
-    figs: dict[str, Figure] = {}
+    figs = FigureSet()
     what = {
         "speeds": ("Bit and rotary table speeds", plot_speeds),
         "wob": ("Weight on bit", plot_wob),
@@ -310,11 +381,11 @@ def figure_set(res: Result, title: str | None = None) -> dict[str, Figure]:
         "axial": ("Axial displacement at the bit", plot_axial),
     }
     for name, (heading, draw) in what.items():
-        fig = Figure(figsize=(8, 3.4), layout="constrained")
+        fig = InlineFigure(figsize=(8, 3.4), layout="constrained")
         draw(res, fig.add_subplot())
         fig.suptitle(f"{heading} ({_paper_number(name, res)})\n{title}", fontsize="medium")
         figs[name] = fig
-    fig = Figure(figsize=(8, 8.2), layout="constrained")
+    fig = InlineFigure(figsize=(8, 8.2), layout="constrained")
     top, bottom = fig.subfigures(2, 1, height_ratios=(1, 1.7))
     plot_lateral(res, top.add_subplot())
     plot_orbit(res, bottom.add_subplot())
@@ -326,10 +397,10 @@ def figure_set(res: Result, title: str | None = None) -> dict[str, Figure]:
     return figs
 
 
-def overview(res: Result, title: str | None = None) -> Figure:
+def overview(res: Result, title: str | None = None) -> InlineFigure:
     """All panels of the paper's figure set on one page (3 x 2): speeds, WOB, torques, axial
     displacement, r(t) and the orbit."""
-    fig = Figure(figsize=(12, 9.5), layout="constrained")
+    fig = InlineFigure(figsize=(12, 9.5), layout="constrained")
     grid = fig.add_gridspec(3, 2)
     speeds = fig.add_subplot(grid[0, 0])
     wob = fig.add_subplot(grid[0, 1], sharex=speeds)
@@ -388,7 +459,7 @@ def compare_figure(
     results: Mapping[str, Result] | Sequence[Result],
     signals: Iterable[str] = ("bit_speed", "wob", "top_torque", "r"),
     title: str | None = None,
-) -> Figure:
+) -> InlineFigure:
     """Overlay several runs (open vs closed loop, several controllers), one panel per signal.
 
     Parameters
@@ -415,7 +486,7 @@ def compare_figure(
             f"compare_figure: signals must be a non-empty subset of {tuple(COMPARE_SIGNALS)},"
             f" got {tuple(signals)}"
         )
-    fig = Figure(figsize=(10, 2.3 * len(signals) + 1.0), layout="constrained")
+    fig = InlineFigure(figsize=(10, 2.3 * len(signals) + 1.0), layout="constrained")
     axes = fig.subplots(len(signals), 1, sharex=True, squeeze=False)[:, 0]
     # The first run (usually the open loop) is drawn widest and underneath, so that the
     # controlled runs on top of it stay visible.

@@ -4,6 +4,10 @@ saved to and loaded from Parquet.
 The time series are the states in the public order of the core (``r, r_dot, theta, theta_dot,
 phi, phi_dot, phi_rt, phi_rt_dot, current, x, x_dot``) and the derived signals, all on the
 output grid of the run. Everything is SI.
+
+Arrays, :attr:`~Result.summary`, :attr:`~Result.stats` and the reprs need only the core
+install; the tables (:attr:`~Result.events`, :attr:`~Result.timeseries`) and Parquet
+(:meth:`~Result.save`, :meth:`~Result.load`) need the ``study`` extra (pandas, pyarrow).
 """
 
 from __future__ import annotations
@@ -11,16 +15,17 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
 
+from ._extras import require
 from .config import Config, loads
 
-__all__ = ["STATE_NAMES", "UNITS", "Result"]
+if TYPE_CHECKING:
+    import pandas as pd
+
+__all__ = ["STATE_NAMES", "STICK_SPEED", "UNITS", "Result", "verdicts"]
 
 STATE_NAMES = (
     "r", "r_dot", "theta", "theta_dot", "phi", "phi_dot",
@@ -52,6 +57,9 @@ UNITS = {
     "contact_mode": "0 free, 1 rolling, 2 sliding, 3 compliant",
     "bit_speed_estimate": "rad/s",
 }
+
+#: Bit speed below which a sample counts as stuck (the core's ``STICK_SPEED``), rad/s.
+STICK_SPEED = 0.1
 
 _EVENT_COLUMNS = ("kind", "t", "approach_velocity", "p_r", "p_theta", "rolling", "from", "to")
 _EVENT_FLOATS = ("t", "approach_velocity", "p_r", "p_theta")
@@ -115,12 +123,16 @@ class Result:
         def signals() -> dict[str, np.ndarray]:
             return {k: v for k, v in outputs.signals().items() if k != "current"}
 
+        def events() -> pd.DataFrame:
+            data_frame = _pandas("Result.events").DataFrame
+            return data_frame({k: raw["events"][k] for k in _EVENT_COLUMNS})
+
         return cls(
             config=config,
             t=np.asarray(raw["t"]),
             states=outputs.states,
             signals=signals,
-            events=lambda: pd.DataFrame({k: raw["events"][k] for k in _EVENT_COLUMNS}),
+            events=events,
             stats=dict(raw["stats"]),
             summary=dict(raw["summary"]),
             failure=None if raw["failure"] is None else dict(raw["failure"]),
@@ -160,7 +172,8 @@ class Result:
 
     @property
     def events(self) -> pd.DataFrame:
-        """The event log as a table (see the class docstring)."""
+        """The event log as a table (see the class docstring); needs pandas (the ``study``
+        extra)."""
         return self._get("events")
 
     @property
@@ -171,7 +184,12 @@ class Result:
     @property
     def units(self) -> dict[str, str]:
         """Unit of every column of :attr:`timeseries`."""
-        return {k: UNITS[k] for k in self.timeseries.columns}
+        return {k: UNITS[k] for k in ("t", *STATE_NAMES, *self.signals)}
+
+    @property
+    def verdicts(self) -> dict[str, Any]:
+        """What happened, as :func:`verdicts` of :attr:`summary` reads it."""
+        return verdicts(self.summary)
 
     def __getitem__(self, name: str) -> np.ndarray:
         """A state or signal by name (``res["bit_speed"]``, ``res["x"]``, ``res["t"]``)."""
@@ -186,11 +204,13 @@ class Result:
 
     @property
     def timeseries(self) -> pd.DataFrame:
-        """All states and signals as columns, ``t`` first; units in ``df.attrs["units"]``."""
+        """All states and signals as columns, ``t`` first; units in ``df.attrs["units"]``.
+        Needs pandas (the ``study`` extra)."""
+        data_frame = _pandas("Result.timeseries").DataFrame
         cols: dict[str, np.ndarray] = {"t": self.t}
         cols.update({name: self.states[:, i] for i, name in enumerate(STATE_NAMES)})
         cols.update(self.signals)
-        df = pd.DataFrame(cols)
+        df = data_frame(cols)
         df.attrs["units"] = {k: UNITS[k] for k in cols}
         return df
 
@@ -205,7 +225,10 @@ class Result:
 
     def save(self, path: str | Path) -> None:
         """Writes the result to one Parquet file: the time series as the table, the events,
-        statistics, summary, failure, units and configuration (TOML) in its metadata."""
+        statistics, summary, failure, units and configuration (TOML) in its metadata. Needs
+        pyarrow and pandas (the ``study`` extra)."""
+        pa = require("pyarrow", "study", "Result.save")
+        pq = require("pyarrow.parquet", "study", "Result.save")
         table = pa.Table.from_pandas(self.timeseries, preserve_index=False)
         meta = {
             "config": self.config.dumps(),
@@ -222,11 +245,13 @@ class Result:
 
     @classmethod
     def load(cls, path: str | Path) -> Result:
-        """Reads a file written by :meth:`save`."""
+        """Reads a file written by :meth:`save` (needs the ``study`` extra)."""
+        data_frame = _pandas("Result.load").DataFrame
+        pq = require("pyarrow.parquet", "study", "Result.load")
         table = pq.read_table(str(path))
         meta = json.loads(table.schema.metadata[_META_KEY])
         df = table.to_pandas()
-        events = pd.DataFrame({k: _from_json(k, meta["events"][k]) for k in _EVENT_COLUMNS})
+        events = data_frame({k: _from_json(k, meta["events"][k]) for k in _EVENT_COLUMNS})
         signals = {k: df[k].to_numpy() for k in df.columns if k != "t" and k not in STATE_NAMES}
         return cls(
             config=loads(meta["config"]),
@@ -240,11 +265,49 @@ class Result:
         )
 
     def __repr__(self) -> str:
-        status = "ok" if self.ok else f"failed at t = {self.failure['t']}: {self.failure['kind']}"
+        c = self.config
+        end = f"t = {self.t[-1]:g} s" if len(self.t) else "no samples"
+        f = self.failure
+        status = "ok" if f is None else f"FAILED at t = {f['t']:.6g} s ({f['kind']})"
         return (
-            f"<Result {self.config.controller.kind}, {len(self.t)} samples to "
-            f"t = {self.t[-1] if len(self.t) else 0:g} s, {len(self.events)} events, {status}>"
+            f"<Result {c.controller.kind}, {len(self.t)} samples to {end}: "
+            f"{_verdict_line(self.verdicts)}; {status}>"
         )
+
+    def _repr_html_(self) -> str:
+        """A summary table and the verdicts, for Jupyter."""
+        from .display import result_html
+
+        return result_html(self)
+
+
+def verdicts(summary: dict[str, Any]) -> dict[str, Any]:
+    """Reads a run summary: ``stick_slip`` (the bit stuck, |φ̇| < :data:`STICK_SPEED`, in some
+    sample), ``bit_bounce`` (at least one lift-off), ``n_lift_offs``, ``off_bottom_fraction``,
+    ``n_impacts`` (collar/wall impacts) and ``wall_contact_fraction``."""
+    return {
+        "stick_slip": bool(summary["stick_fraction"] > 0.0),
+        "bit_bounce": bool(summary["n_lift_offs"] > 0),
+        "n_lift_offs": int(summary["n_lift_offs"]),
+        "off_bottom_fraction": float(summary["off_bottom_fraction"]),
+        "n_impacts": int(summary["n_impacts"]),
+        "wall_contact_fraction": float(summary["wall_contact_fraction"]),
+    }
+
+
+def _verdict_line(v: dict[str, Any]) -> str:
+    bounce = f"bit bounce ({v['n_lift_offs']} lift-offs)" if v["bit_bounce"] else "no bit bounce"
+    return ", ".join(
+        (
+            "stick-slip" if v["stick_slip"] else "no stick-slip",
+            bounce,
+            f"{v['n_impacts']} wall impacts",
+        )
+    )
+
+
+def _pandas(what: str) -> Any:
+    return require("pandas", "study", what)
 
 
 def _jsonable(values: list[Any]) -> list[Any]:

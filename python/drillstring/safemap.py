@@ -254,22 +254,13 @@ def _edges(values: np.ndarray) -> np.ndarray:
 def plot_map(probs: pd.DataFrame, path: str | Path | None = None, title: str | None = None):
     """Heat maps of the probabilities, one row per indicator, one column per controller,
     with the paper's operating point marked; saved to ``path`` if given. Returns the figure."""
-    import matplotlib
-
-    if path is not None:
-        matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    from .plot import InlineFigure
 
     kinds = list(dict.fromkeys(probs["controller"]))
-    fig, axes = plt.subplots(
-        len(INDICATORS),
-        len(kinds),
-        figsize=(4.6 * len(kinds) + 1.2, 3.3 * len(INDICATORS)),
-        squeeze=False,
-        sharex=True,
-        sharey=True,
-        constrained_layout=True,
+    fig = InlineFigure(
+        figsize=(4.6 * len(kinds) + 1.2, 3.3 * len(INDICATORS)), layout="constrained"
     )
+    axes = fig.subplots(len(INDICATORS), len(kinds), squeeze=False, sharex=True, sharey=True)
     mesh = None
     for col, kind in enumerate(kinds):
         sub = probs[probs["controller"] == kind]

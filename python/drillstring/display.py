@@ -1,0 +1,163 @@
+"""Short text and HTML representations of runs and configurations, for the REPL and Jupyter.
+
+:func:`result_html` is :meth:`Result._repr_html_ <drillstring.result.Result._repr_html_>`;
+:func:`config_repr` and :func:`config_html` are meant for ``Config.__repr__`` and
+``Config._repr_html_``. They need only the core install (no pandas, no matplotlib).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from html import escape
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .config import Config
+    from .result import Result
+
+__all__ = ["SUMMARY_UNITS", "config_changes", "config_html", "config_repr", "result_html"]
+
+#: Unit of every entry of ``Result.summary`` ("" for counts and fractions).
+SUMMARY_UNITS = {
+    "peak_bit_speed": "rad/s",
+    "min_bit_speed": "rad/s",
+    "stick_fraction": "",
+    "off_bottom_fraction": "",
+    "peak_lateral": "m",
+    "rms_top_torque": "N m",
+    "peak_top_torque": "N m",
+    "mean_wob_last_half": "N",
+    "mean_bit_speed_last_half": "rad/s",
+    "max_table_speed_deviation": "rad/s",
+    "wall_contact_fraction": "",
+    "n_impacts": "",
+    "n_lift_offs": "",
+}
+
+_STYLE = "border-collapse:collapse;text-align:right;font-variant-numeric:tabular-nums"
+_HEAD = "text-align:left;padding-right:1.5em"
+
+
+def _num(value: Any) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return f"{value:.5g}"
+    return str(value)
+
+
+def _rows(rows: list[tuple[str, str, str]]) -> str:
+    return "".join(
+        f"<tr><th style='{_HEAD}'>{escape(k)}</th><td>{escape(v)}</td>"
+        f"<td style='text-align:left'>{escape(u)}</td></tr>"
+        for k, v, u in rows
+    )
+
+
+# --- Result -------------------------------------------------------------------------------------
+
+
+def _controller(config: Config) -> str:
+    c = config.controller
+    if c.kind in ("lqr", "lqr_observer") and c.gains is not None:
+        return f"{c.kind} K = [{', '.join(f'{g:g}' for g in c.gains)}]"
+    gains = [f"{k} = {getattr(c, k):g}" for k in ("kp", "ki", "kt") if getattr(c, k) is not None]
+    return c.kind + (f" ({', '.join(gains)})" if gains else "")
+
+
+def _case(config: Config) -> str:
+    p = config.params
+    return (
+        f"{_controller(config)}, ω_d = {p.omega_d:g} rad/s, F_0 = {p.f_0 / 1e3:g} kN,"
+        f" t_end = {config.run.t_end:g} s"
+    )
+
+
+def result_html(res: Result) -> str:
+    """The verdicts (stick-slip, bit bounce, wall impacts, failure) and the summary table of
+    one run, as an HTML fragment."""
+    v = res.verdicts
+    f = res.failure
+    failure = "none" if f is None else f"at t = {f['t']:.6g} s: {f['kind']}: {f['message']}"
+    verdicts = [
+        ("stick-slip", "yes" if v["stick_slip"] else "no", ""),
+        (
+            "bit bounce",
+            f"yes, {v['n_lift_offs']} lift-offs, {100 * v['off_bottom_fraction']:.1f} % off bottom"
+            if v["bit_bounce"]
+            else "no",
+            "",
+        ),
+        ("wall impacts", str(v["n_impacts"]), ""),
+        ("integration failure", failure, ""),
+    ]
+    metrics = [
+        (k, _num(value), SUMMARY_UNITS[k])
+        for k, value in res.summary.items()
+        if k in SUMMARY_UNITS
+    ]
+    head = (
+        f"<b>drillstring Result</b>: {escape(_case(res.config))}; {len(res.t)} samples,"
+        f" {res.stats.get('n_accepted', 0)} steps"
+    )
+    return (
+        f"<div>{head}<table style='{_STYLE}'>{_rows(verdicts)}</table>"
+        f"<details><summary>summary</summary><table style='{_STYLE}'>{_rows(metrics)}"
+        "</table></details></div>"
+    )
+
+
+# --- Config -------------------------------------------------------------------------------------
+
+
+def config_changes(config: Config) -> dict[str, Any]:
+    """The settings of ``config`` that differ from ``Config()`` (Table 1, open loop), as
+    dotted keys (``"params.f_0"``) in section order; the controller kind and gains are always
+    included."""
+    default = type(config)()
+    out: dict[str, Any] = {"controller.kind": config.controller.kind}
+    for section in dataclasses.fields(config):
+        mine, theirs = getattr(config, section.name), getattr(default, section.name)
+        for f in dataclasses.fields(mine):
+            value = getattr(mine, f.name)
+            if value != getattr(theirs, f.name):
+                out[f"{section.name}.{f.name}"] = value
+    return out
+
+
+def config_repr(config: Config) -> str:
+    """One line: the controller, the operating point, the run length and what differs from
+    Table 1 / the defaults, e.g. ``<Config lqr K = [-20, ...], ω_d = 11.6 rad/s, F_0 = 100 kN,
+    t_end = 30 s; Table 1>``."""
+    changed = {
+        k: v
+        for k, v in config_changes(config).items()
+        if k not in ("controller.kind", "controller.gains", "params.omega_d", "params.f_0")
+        and k != "run.t_end"
+    }
+    rest = ", ".join(f"{k} = {_num(v)}" for k, v in changed.items())
+    others = f"also changed: {rest}" if rest else "otherwise the defaults"
+    return f"<Config {_case(config)}; {others}>"
+
+
+def config_html(config: Config) -> str:
+    """The case line, the settings that differ from the defaults, and every section in a
+    collapsed table, as an HTML fragment."""
+    changed = [(k, _num(v), "") for k, v in config_changes(config).items()]
+    sections = "".join(
+        f"<details><summary>{escape(s.name)}</summary><table style='{_STYLE}'>"
+        + _rows(
+            [
+                (f.name, _num(getattr(getattr(config, s.name), f.name)), "")
+                for f in dataclasses.fields(getattr(config, s.name))
+            ]
+        )
+        + "</table></details>"
+        for s in dataclasses.fields(config)
+    )
+    return (
+        f"<div><b>drillstring Config</b>: {escape(_case(config))}"
+        f"<table style='{_STYLE}'>{_rows(changed)}</table>{sections}</div>"
+    )
