@@ -10,11 +10,17 @@ control), integrated in Rust. SI units throughout.
 """
 
 from importlib import import_module
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .config import Config, load, loads, preset
 from .errors import ConfigError, ConfigTypeError, IntegrationError
 from .params import Derived, Params
+
+if TYPE_CHECKING:  # what a type checker sees; at run time they come from __getattr__ below
+    from .result import Result
+    from .simulation import derivative, derived, initial_state, simulate
+
+    __version__: str
 
 __all__ = [
     "Config",
