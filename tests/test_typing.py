@@ -7,9 +7,8 @@ import sys
 import textwrap
 from pathlib import Path
 
-import pytest
-
 import drillstring as ds
+import pytest
 
 pytest.importorskip("mypy")
 

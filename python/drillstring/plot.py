@@ -32,15 +32,15 @@ Fig. 6 / 11   | lateral motion    | :func:`plot_lateral` (r(t)) and :func:`plot_
 from __future__ import annotations
 
 import io
-import sys
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ._extras import require
 from .params import Params
+from .progress import in_jupyter
 
 require("matplotlib", "plot", "drillstring.plot")
 
@@ -103,13 +103,6 @@ _CONTROLLER_NAMES = {
 # --- display ------------------------------------------------------------------------------------
 
 
-def _ipython_kernel() -> Any:
-    """The running IPython kernel's shell (Jupyter), or None (a script, a terminal)."""
-    ipython = sys.modules.get("IPython")  # never imported here: only if the user's session has
-    shell = ipython.get_ipython() if ipython is not None else None
-    return shell if getattr(shell, "kernel", None) is not None else None
-
-
 class InlineFigure(Figure):
     """A :class:`matplotlib.figure.Figure` that displays itself without ``pyplot``.
 
@@ -128,7 +121,7 @@ class InlineFigure(Figure):
         ``pyplot`` (matplotlib ≥ 3.11 adopts a figure it did not make) and shows its window as
         :meth:`matplotlib.figure.Figure.show` does with a GUI backend (non-blocking: end a
         script with ``matplotlib.pyplot.show()``)."""
-        if _ipython_kernel() is not None:
+        if in_jupyter():
             from IPython.display import display
 
             display(self)

@@ -71,6 +71,7 @@ from .config import Config, preset, read_toml
 from .config import _check_int as _int
 from .errors import ConfigError, ConfigTypeError
 from .formation import Distribution, RandomLayers, distribution_from_dict
+from .progress import Progress
 from .streams import case_draws
 
 __all__ = [
@@ -642,34 +643,6 @@ def _prepare(study: Study, out_dir: Path) -> str:
     return fingerprint
 
 
-class _Progress:
-    """tqdm when installed, else a counter on stderr."""
-
-    def __init__(self, total: int, enabled: bool, desc: str) -> None:
-        self.total, self.done, self.enabled, self.bar = total, 0, enabled, None
-        if not enabled:
-            return
-        try:
-            from tqdm.auto import tqdm
-        except ImportError:
-            self.desc = desc
-            return
-        self.bar = tqdm(total=total, desc=desc, unit="case", dynamic_ncols=True)
-
-    def update(self, n: int) -> None:
-        self.done += n
-        if self.bar is not None:
-            self.bar.update(n)
-        elif self.enabled:
-            print(f"\r{self.desc}: {self.done}/{self.total} cases", end="", file=sys.stderr)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-        elif self.enabled:
-            print(file=sys.stderr)
-
-
 def run_study(
     study: Study,
     out_dir: str | Path,
@@ -698,7 +671,8 @@ def run_study(
         Run the chunks as tasks (:func:`run_chunk`) on the cluster; the results come back to
         this process, which writes them. Without it, chunks run here one after another.
     progress : bool
-        Show a progress bar (tqdm if installed, else a counter on stderr).
+        Report progress on stderr (:class:`~drillstring.progress.Progress`: a bar or counter
+        in a terminal or Jupyter, one line per chunk in a log file).
     on_chunk : callable, optional
         Called with a :class:`ChunkDone` after each chunk is on disk or found complete
         (monitoring; an exception raised there stops the run like Ctrl-C would).
@@ -715,7 +689,7 @@ def run_study(
     fingerprint = _prepare(study, out_dir)
     report = StudyReport(out_dir=out_dir, n_cases=study.n_cases, n_chunks=study.n_chunks)
     todo = []
-    bar = _Progress(study.n_cases, progress, desc=out_dir.name or "study")
+    bar = Progress(study.n_cases, desc=out_dir.name or "study", enabled=progress)
     try:
         for chunk in range(study.n_chunks):
             path = chunk_path(out_dir, chunk)
