@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-__all__ = ["EXTRAS", "require"]
+__all__ = ["EXTRAS", "missing_extra", "require"]
 
 #: Extra -> the importable modules it provides.
 EXTRAS = {
@@ -20,15 +20,20 @@ EXTRAS = {
 }
 
 
+def missing_extra(exc: ImportError, extra: str, what: str) -> ImportError:
+    """The error to raise when importing for ``what`` failed with ``exc``: names the missing
+    module and the extra that installs it."""
+    top = (exc.name or "a dependency").partition(".")[0]
+    return ImportError(
+        f"{what} needs {top}, which is not installed: pip install 'drillstring[{extra}]'"
+        " (or 'drillstring[all]')",
+        name=top,
+    )
+
+
 def require(module: str, extra: str, what: str) -> ModuleType:
-    """Imports ``module`` (e.g. ``"pandas"``), or raises an :class:`ImportError` saying that
-    ``what`` needs it and which extra installs it."""
+    """Imports ``module`` (e.g. ``"pandas"``), or raises :func:`missing_extra`'s error."""
     try:
         return importlib.import_module(module)
     except ImportError as exc:
-        top = module.partition(".")[0]
-        raise ImportError(
-            f"{what} needs {top}, which is not installed: pip install 'drillstring[{extra}]'"
-            " (or 'drillstring[all]')",
-            name=top,
-        ) from exc
+        raise missing_extra(exc, extra, what) from exc

@@ -24,12 +24,17 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-import pandas as pd
-from matplotlib.figure import Figure
+
+from ._extras import missing_extra
+
+try:
+    import pandas as pd
+except ImportError as exc:
+    raise missing_extra(exc, "study", "drillstring.compare") from exc
 
 from .config import CONTROLLER_KINDS, Config, ControllerConfig, RunConfig
 from .errors import ConfigError
-from .plot import compare_figure, controller_label
+from .plot import InlineFigure, compare_figure, controller_label
 
 __all__ = [
     "CONTROLLERS",
@@ -92,7 +97,7 @@ class Comparison:
         self,
         signals: Iterable[str] = ("bit_speed", "wob", "top_torque", "r"),
         title: str | None = None,
-    ) -> Figure:
+    ) -> InlineFigure:
         """The runs overlaid (:func:`drillstring.plot.compare_figure`)."""
         if not self.results:
             raise ValueError("no run to draw: " + "; ".join(self.unavailable.values()))

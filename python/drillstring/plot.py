@@ -38,15 +38,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._extras import require
+from ._extras import missing_extra
+
+try:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle
+except ImportError as exc:
+    raise missing_extra(exc, "plot", "drillstring.plot") from exc
+
 from .params import Params
 from .progress import in_jupyter
-
-require("matplotlib", "plot", "drillstring.plot")
-
-from matplotlib.axes import Axes  # noqa: E402 (after the check that names the extra)
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
 
 if TYPE_CHECKING:
     from .config import Config

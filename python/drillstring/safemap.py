@@ -29,7 +29,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
+
+from ._extras import missing_extra
+
+try:
+    import pandas as pd
+except ImportError as exc:
+    raise missing_extra(exc, "study", "drillstring.safemap") from exc
 
 from .config import CONTROLLER_KINDS, Config, ControllerConfig, read_toml
 from .errors import ConfigError

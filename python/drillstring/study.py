@@ -62,10 +62,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
-import pyarrow as pa
-import pyarrow.compute as pc
-import pyarrow.parquet as pq
+
+from ._extras import missing_extra
+
+try:
+    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+except ImportError as exc:
+    raise missing_extra(exc, "study", "drillstring.study") from exc
 
 from .config import Config, preset, read_toml
 from .config import _check_int as _int
