@@ -1,0 +1,61 @@
+"""Numbers quoted in the README and docs are the ones the code computes today
+(scripts/doc_numbers.py renders them; `python scripts/doc_numbers.py` rewrites the docs)."""
+
+from __future__ import annotations
+
+import importlib.util
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+_SCRIPT = ROOT / "scripts" / "doc_numbers.py"
+
+pytest.importorskip("matplotlib")
+pytest.importorskip("pandas")
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location("doc_numbers", _SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["doc_numbers"] = module  # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+doc_numbers = _load()
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return doc_numbers.Runs.compute()
+
+
+def test_every_quoting_file_has_known_blocks():
+    for name in doc_numbers.FILES:
+        blocks = doc_numbers.block_names((ROOT / name).read_text())
+        assert blocks, f"{name} quotes no generated numbers"
+        assert set(blocks) <= set(doc_numbers.BLOCKS), blocks
+
+
+def test_quoted_numbers_are_what_the_code_computes(runs):
+    diffs = doc_numbers.stale(ROOT, runs)
+    assert not diffs, "stale numbers; run `python scripts/doc_numbers.py`:\n" + "".join(
+        diffs.values()
+    )
+
+
+def test_a_hand_edited_number_is_caught(runs, tmp_path):
+    for name in doc_numbers.FILES:
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(ROOT / name, tmp_path / name)
+    lift_offs = runs.open_loop.summary["n_lift_offs"]
+    readme = tmp_path / "README.md"
+    text = readme.read_text()
+    assert f"{lift_offs} lift-offs" in text
+    readme.write_text(text.replace(f"{lift_offs} lift-offs", f"{lift_offs - 2} lift-offs", 1))
+    diffs = doc_numbers.stale(tmp_path, runs)
+    assert list(diffs) == ["README.md"]
+    assert f"-| bit bounce | {lift_offs - 2} lift-offs" in diffs["README.md"]
