@@ -9,15 +9,14 @@ so that the law ``u = -K z`` is exactly the paper's Eq. 21 with ``K = [K1, ..., 
 design uses :func:`scipy.linalg.solve_continuous_are`; nothing here solves a Riccati equation by
 hand.
 
->>> K = design_table1()
->>> [round(float(k), 2) for k in K]
-[-19.87, 10.0, 1.57, 5.65, 0.01]
+    >>> K = design_table1()
+    >>> [round(float(k), 2) for k in K]
+    [-19.87, 10.0, 1.57, 5.65, 0.01]
 """
 
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from .params import Params
 
@@ -157,6 +156,8 @@ def lqr(
     check_shape("Q", Q, (n, n))
     R = np.atleast_2d(np.asarray(R, dtype=float))
     check_shape("R", R, (m, m))
+    import scipy.linalg  # here, not at the top: `import drillstring` stays light
+
     try:
         S = scipy.linalg.solve_continuous_are(A, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:

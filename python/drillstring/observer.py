@@ -39,7 +39,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-import scipy.linalg
 
 from .lqr import check_shape, drift, reduced_model
 from .params import Params
@@ -214,6 +213,8 @@ def design_observer(
             f" rank {rank} < {n}; add 'table_angle' (the integral state phi_rt - omega_d t is"
             " seen by nothing else)"
         )
+    import scipy.linalg  # here, not at the top: `import drillstring` stays light
+
     try:
         pmat = scipy.linalg.solve_continuous_are(a.T, c.T, big_w, big_v)
     except (np.linalg.LinAlgError, ValueError) as exc:
