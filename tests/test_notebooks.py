@@ -60,7 +60,9 @@ def test_notebook_runs_and_shows_figures_without_magic(path, tmp_path):
     errors = [o for c in code for o in c.get("outputs", []) if o["output_type"] == "error"]
     assert not errors, errors
     draws = ("plot.", "plot_map(", "cmp.figure", "fig")
-    figure_cells = [c for c in code if c.source.splitlines()[-1].startswith(draws)]
+    figure_cells = [
+        c for c in code if c.source.splitlines()[-1].startswith(draws) and c.source[-4:] != "figs"
+    ]  # a figure set (several figures) is checked below
     assert figure_cells, "a tutorial draws a figure"
     for cell in figure_cells:
         pngs = [o for o in _outputs(cell) if "image/png" in o["data"]]
@@ -74,3 +76,16 @@ def test_the_paper_notebook_shows_a_result_as_html(tmp_path):
     (html,) = [o["data"]["text/html"] for o in _outputs(first) if "text/html" in o["data"]]
     assert "drillstring Result" in html and "stick-slip" in html and "bit bounce" in html
     assert "<td>yes</td>" in html  # the open loop sticks and slips
+
+
+def test_a_figure_set_shows_every_figure_and_show_displays_one(tmp_path):
+    from drillstring.plot import FIGURE_NAMES
+
+    book = _execute(NOTEBOOKS[0], tmp_path)
+    code = [c for c in book.cells if c.cell_type == "code"]
+    (figure_set,) = [c for c in code if c.source.endswith("figs")]
+    pngs = [o for o in _outputs(figure_set) if "image/png" in o["data"]]
+    assert len(pngs) == len(FIGURE_NAMES)
+    (show,) = [c for c in code if ".show()" in c.source]
+    assert [o["output_type"] for o in show.outputs] == ["display_data", "stream"]
+    assert "image/png" in show.outputs[0]["data"]
