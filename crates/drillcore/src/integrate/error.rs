@@ -5,6 +5,7 @@ use thiserror::Error;
 
 /// Why an integration could not start or could not finish.
 #[derive(Clone, Debug, Error, PartialEq)]
+#[non_exhaustive]
 pub enum SolveError {
     /// An option is outside its allowed range.
     #[error("invalid option `{name}` = {value}: must be {allowed}")]

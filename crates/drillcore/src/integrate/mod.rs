@@ -2,11 +2,11 @@
 //!
 //! The pieces, one concept per module:
 //! * [`system`]: the [`System`] trait a user implements (right-hand side, events, jump map);
-//! * [`tableau`]: the Dormand–Prince 5(4) coefficients and their self-checks;
+//! * `tableau` (internal): the Dormand–Prince 5(4) coefficients and their self-checks;
 //! * [`dense`]: the 4th-order continuous extension used for output and event location;
-//! * [`controller`]: PI step-size control and Hairer's initial step;
+//! * `controller` (internal): PI step-size control and Hairer's initial step;
 //! * [`dopri5`]: one adaptive step (FSAL, error estimate, stiffness detection);
-//! * [`events`]: sign-change detection with interior sampling and root refinement;
+//! * `events` (internal): sign-change detection with interior sampling and root refinement;
 //! * [`solve`](mod@solve): the driver loop (outputs, events, jumps, restarts) and its [`Options`].
 //!
 //! Limits, stated plainly: events are detected by sign changes at the step ends and at
@@ -51,14 +51,14 @@
 //! # Ok::<(), drillcore::integrate::SolveError>(())
 //! ```
 
-pub mod controller;
+mod controller;
 pub mod dense;
 pub mod dopri5;
 pub mod error;
-pub mod events;
+mod events;
 pub mod solve;
 pub mod system;
-pub mod tableau;
+mod tableau;
 
 pub use error::SolveError;
 pub use solve::{solve, solve_dense, EventHit, Options, Outcome, Solution, Stats, Termination};

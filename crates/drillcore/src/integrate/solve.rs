@@ -10,6 +10,7 @@ use super::system::{Jump, System};
 
 /// Integration options. Every field states its valid range; [`Options::validate`] checks them.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct Options<const N: usize> {
     /// Relative tolerance per component, `> 0` and finite.
     pub rtol: SVector<f64, N>,
@@ -108,6 +109,7 @@ impl<const N: usize> Options<N> {
 
 /// Integration counters.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct Stats {
     /// Evaluations of the right-hand side.
     pub n_rhs: usize,
@@ -123,6 +125,7 @@ pub struct Stats {
 
 /// One handled event.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct EventHit {
     /// Time of the crossing.
     pub t: f64,
@@ -146,6 +149,7 @@ pub enum Termination {
 
 /// The result of [`solve`].
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct Outcome<const N: usize> {
     /// Final time.
     pub t: f64,
@@ -161,6 +165,7 @@ pub struct Outcome<const N: usize> {
 
 /// Outputs at requested times collected by [`solve_dense`].
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct Solution<const N: usize> {
     /// Output times (those reached).
     pub t: Vec<f64>,

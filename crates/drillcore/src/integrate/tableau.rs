@@ -49,7 +49,9 @@ const B_ROW: [f64; STAGES] = [
     0.0,
 ];
 
-/// 5th-order weights `b_i` (the solution that is propagated).
+/// 5th-order weights `b_i` (the solution that is propagated; the stepper uses the equal last
+/// row of `A`, FSAL, so only the self-checks read `B`).
+#[cfg(test)]
 pub const B: [f64; STAGES] = B_ROW;
 
 /// Error weights `e_i = b_i − b̂_i`; `h Σ e_i k_i` estimates the local error.
