@@ -56,7 +56,7 @@ def test_a_failed_run_says_when_and_why(runs):
 def test_config_repr_is_short_and_names_what_changed():
     base = ds.Config.paper("lqr")
     assert display.config_repr(base) == (
-        "<Config lqr K = [-20, 10, 1.6, 5.7, 0.013], ω_d = 11.6 rad/s, F_0 = 100 kN,"
+        "<Config Table 1, LQR K = [-20, 10, 1.6, 5.7, 0.013], ω_d = 11.6 rad/s, F_0 = 100 kN,"
         " t_end = 30 s; otherwise the defaults>"
     )
     heavy = dataclasses.replace(base, params=dataclasses.replace(base.params, f_0=150e3, mu=0.4))
@@ -67,6 +67,7 @@ def test_config_repr_is_short_and_names_what_changed():
         "params.mu": 0.4,
     }
     text = display.config_repr(heavy)
+    assert text.startswith("<Config LQR K = [")  # no longer the Table 1 parameters
     assert "F_0 = 150 kN" in text and text.endswith("also changed: params.mu = 0.4>")
     html = display.config_html(heavy)
     assert "<th style='text-align:left;padding-right:1.5em'>params.mu</th><td>0.4</td>" in html

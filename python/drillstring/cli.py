@@ -374,13 +374,13 @@ _FREQUENCIES = {
 def _cmd_info(args: argparse.Namespace) -> int:
     import drillstring as ds
 
-    from . import plot
+    from .display import case_title
     from .params import Params
 
     cfg = _config(args.config)
     d = ds.derived(cfg)
     p = cfg.params
-    print(f"{args.config}: {plot.case_title(cfg)}")
+    print(f"{args.config}: {case_title(cfg)}")
     print(
         f"controller {cfg.controller.kind}, wall model {cfg.wall.model}, TOB model"
         f" {cfg.model.tob_model}, t_end = {cfg.run.t_end:g} s, dt = {cfg.run.dt:g} s"

@@ -11,11 +11,20 @@ import dataclasses
 from html import escape
 from typing import TYPE_CHECKING, Any
 
+from .params import Params
+
 if TYPE_CHECKING:
     from .config import Config
     from .result import Result
 
-__all__ = ["SUMMARY_UNITS", "config_changes", "config_html", "config_repr", "result_html"]
+__all__ = [
+    "SUMMARY_UNITS",
+    "case_title",
+    "config_changes",
+    "config_html",
+    "config_repr",
+    "result_html",
+]
 
 #: Unit of every entry of ``Result.summary`` ("" for counts and fractions).
 SUMMARY_UNITS = {
@@ -56,23 +65,33 @@ def _rows(rows: list[tuple[str, str, str]]) -> str:
     )
 
 
+def case_title(config: Config) -> str:
+    """One line saying the case: controller (with gains), ω_d, F_0, and whether it is Table 1.
+
+    >>> from drillstring import Config
+    >>> case_title(Config.paper("lqr"))
+    'Table 1, LQR K = [-20, 10, 1.6, 5.7, 0.013], ω_d = 11.6 rad/s, F_0 = 100 kN'
+    """
+    c = config.controller
+    if c.kind == "open_loop":
+        law = "open loop (V_c = K_m n ω_d)"
+    elif c.kind in ("lqr", "lqr_observer"):
+        gains = ", ".join(f"{g:g}" for g in c.gains)
+        law = ("LQR" if c.kind == "lqr" else "LQR on observer estimate") + f" K = [{gains}]"
+    elif c.kind == "pi":
+        law = f"PI k_p = {c.kp:g}, k_i = {c.ki:g}"
+    else:
+        law = f"torque feedback k_p = {c.kp:g}, k_i = {c.ki:g}, k_t = {c.kt:g}"
+    p = config.params
+    where = "Table 1, " if p == Params.table1() else ""
+    return f"{where}{law}, ω_d = {p.omega_d:g} rad/s, F_0 = {p.f_0 / 1e3:g} kN"
+
+
 # --- Result -------------------------------------------------------------------------------------
 
 
-def _controller(config: Config) -> str:
-    c = config.controller
-    if c.kind in ("lqr", "lqr_observer") and c.gains is not None:
-        return f"{c.kind} K = [{', '.join(f'{g:g}' for g in c.gains)}]"
-    gains = [f"{k} = {getattr(c, k):g}" for k in ("kp", "ki", "kt") if getattr(c, k) is not None]
-    return c.kind + (f" ({', '.join(gains)})" if gains else "")
-
-
 def _case(config: Config) -> str:
-    p = config.params
-    return (
-        f"{_controller(config)}, ω_d = {p.omega_d:g} rad/s, F_0 = {p.f_0 / 1e3:g} kN,"
-        f" t_end = {config.run.t_end:g} s"
-    )
+    return f"{case_title(config)}, t_end = {config.run.t_end:g} s"
 
 
 def result_html(res: Result) -> str:
@@ -128,9 +147,9 @@ def config_changes(config: Config) -> dict[str, Any]:
 
 
 def config_repr(config: Config) -> str:
-    """One line: the controller, the operating point, the run length and what differs from
-    Table 1 / the defaults, e.g. ``<Config lqr K = [-20, ...], ω_d = 11.6 rad/s, F_0 = 100 kN,
-    t_end = 30 s; Table 1>``."""
+    """One line: the case (:func:`case_title`), the run length and what else differs from the
+    defaults, e.g. ``<Config Table 1, LQR K = [-20, ...], ω_d = 11.6 rad/s, F_0 = 100 kN,
+    t_end = 30 s; otherwise the defaults>``."""
     changed = {
         k: v
         for k, v in config_changes(config).items()

@@ -47,6 +47,7 @@ try:
 except ImportError as exc:
     raise missing_extra(exc, "plot", "drillstring.plot") from exc
 
+from .display import case_title
 from .params import Params
 from .progress import in_jupyter
 
@@ -161,28 +162,6 @@ class FigureSet(dict[str, InlineFigure]):
 def controller_label(config: Config) -> str:
     """A short name of the controller of ``config`` (``"LQR"``, ``"open loop"``, ...)."""
     return _CONTROLLER_NAMES.get(config.controller.kind, config.controller.kind)
-
-
-def case_title(config: Config) -> str:
-    """One line saying the case: controller (with gains), ω_d, F_0, and whether it is Table 1.
-
-    >>> from drillstring import Config
-    >>> case_title(Config.paper("lqr"))
-    'Table 1, LQR K = [-20, 10, 1.6, 5.7, 0.013], ω_d = 11.6 rad/s, F_0 = 100 kN'
-    """
-    c = config.controller
-    if c.kind == "open_loop":
-        law = "open loop (V_c = K_m n ω_d)"
-    elif c.kind in ("lqr", "lqr_observer"):
-        gains = ", ".join(f"{g:g}" for g in c.gains)
-        law = ("LQR" if c.kind == "lqr" else "LQR on observer estimate") + f" K = [{gains}]"
-    elif c.kind == "pi":
-        law = f"PI k_p = {c.kp:g}, k_i = {c.ki:g}"
-    else:
-        law = f"torque feedback k_p = {c.kp:g}, k_i = {c.ki:g}, k_t = {c.kt:g}"
-    p = config.params
-    where = "Table 1, " if p == Params.table1() else ""
-    return f"{where}{law}, ω_d = {p.omega_d:g} rad/s, F_0 = {p.f_0 * _KN:g} kN"
 
 
 def _status(res: Result) -> str:
