@@ -70,6 +70,18 @@ def test_tables_figures_and_studies_name_the_extra_they_need():
     assert all("drillstring[study]" in line for line in lines[4:])
 
 
+def test_the_design_commands_run_without_the_extras():
+    out = _lean(
+        """
+        from drillstring.cli import main
+        assert main(["lqr", "paper"]) == 0
+        raise SystemExit(main(["info", "paper"]))
+        """
+    )
+    assert out.returncode == 0, out.stderr
+    assert "Table 1" in out.stdout and "axial with the bit in contact" in out.stdout
+
+
 def test_the_command_line_names_the_missing_extra():
     out = _lean(
         """
