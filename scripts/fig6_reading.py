@@ -36,7 +36,7 @@ TABLE1 = preset("paper_open_loop")
 R_H = TABLE1.params.d_h / 2  # bit radius, m
 R_COLLAR = TABLE1.params.d_o / 2  # collar radius, m
 CLEARANCE = (TABLE1.params.d_h - TABLE1.params.d_o) / 2  # m
-AXIAL_IN_CONTACT = ds.derived(TABLE1)["omega_axial_in_contact"]  # rad/s
+AXIAL_IN_CONTACT = ds.derived(TABLE1)["omega_axial_contact"]  # rad/s
 DRAGS = {"diameter": "c_h with d_o (default)", "radius": "c_h with d_o/2 (Fig. 6 reading)"}
 
 

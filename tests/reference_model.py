@@ -1,9 +1,9 @@
 """Independent reference implementation of the model's right-hand side, Eqs. 1-14 of the paper,
 in POLAR coordinates, for cross-checking the Rust core.
 
-It is deliberately written straight from the paper (and the readings of docs/model.md) and shares no code with the
-``drillstring`` package: the lumped parameters of Appendix A are derived here again from the raw
-Table 1 numbers. Only free flight is modelled (no wall contact: F_r = F_theta = 0).
+It is deliberately written straight from the paper (and the readings of docs/model.md) and
+shares no code with the ``drillstring`` package: the lumped parameters of Appendix A are
+derived here again from the raw Table 1 numbers. Only free flight is modelled (no wall contact: F_r = F_theta = 0).
 
 State order (public)::
 
@@ -34,8 +34,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-#: Table 1 (SI units) plus the readings of docs/model.md (nu for G; restitution and wall friction are
-#: not needed in free flight). Keys are the field names of the Rust/Python parameter structs.
+#: Table 1 (SI units) plus the readings of docs/model.md (nu for G; restitution and wall friction
+#: are not needed in free flight). Keys are the field names of the Rust/Python parameter structs.
 TABLE1 = {
     "young_modulus": 210e9,
     "poisson_ratio": 0.3,

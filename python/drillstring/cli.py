@@ -381,13 +381,13 @@ _FREQUENCIES = {
 def _cmd_info(args: argparse.Namespace) -> int:
     import drillstring as ds
 
-    from . import plot
+    from .display import case_title
     from .params import Params
 
     cfg = _config(args.config)
     d = ds.derived(cfg)
     p = cfg.params
-    print(f"{args.config}: {plot.case_title(cfg)}")
+    print(f"{args.config}: {case_title(cfg)}")
     print(
         f"controller {cfg.controller.kind}, wall model {cfg.wall.model}, TOB model"
         f" {cfg.model.tob_model}, t_end = {cfg.run.t_end:g} s, dt = {cfg.run.dt:g} s"
@@ -807,6 +807,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _UsageError as exc:
         print(f"{_PROG}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except ImportError as exc:  # an optional dependency (drillstring._extras) is missing
+        print(f"{_PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
     except KeyboardInterrupt:
         print(f"{_PROG}: interrupted", file=sys.stderr)
         return 130

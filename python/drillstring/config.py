@@ -251,6 +251,40 @@ class Config:
         # budgets), checked by the core.
         _drillcore.check_config(self.to_core_dict())
 
+    def __repr__(self) -> str:
+        from .display import config_repr
+
+        return config_repr(self)
+
+    def _repr_html_(self) -> str:
+        from .display import config_html
+
+        return config_html(self)
+
+    def replace(self, changes: Mapping[str, Any]) -> Config:
+        """A copy with the dotted keys of ``changes`` set (``{"params.f_0": 150e3,
+        "controller.kind": "lqr"}``; a bare parameter name such as ``"f_0"`` means
+        ``params.f_0``), checked by the core like any configuration. The same keys name the
+        sweeps and distributions of a study (:mod:`drillstring.study`)."""
+        if not isinstance(changes, Mapping):
+            raise ConfigTypeError(
+                f"replace() takes a mapping of dotted keys, got {type(changes).__name__}",
+                allowed="a mapping such as {'params.f_0': 150e3}",
+            )
+        nested = self.to_dict()
+        for key, value in changes.items():
+            dotted = str(key) if "." in str(key) else f"params.{key}"
+            section, _, name = dotted.partition(".")
+            nested.setdefault(section, {})[name] = value
+        if "controller" in {str(k).partition(".")[0] for k in changes}:
+            # gains of the old kind would not be used by the new one
+            kind = nested["controller"].get("kind")
+            given = {k.partition(".")[2] for k in map(str, changes) if k.startswith("controller.")}
+            if kind != self.controller.kind:
+                nested["controller"] = {k: v for k, v in nested["controller"].items()
+                                        if k == "kind" or k in given}  # fmt: skip
+        return Config.from_dict(nested)
+
     # --- presets -----------------------------------------------------------------------------
 
     @classmethod

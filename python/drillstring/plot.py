@@ -1,10 +1,13 @@
 """The paper's figures (Figs. 2-11) for one run, and overlays for comparing runs.
 
 Each panel function draws into a given matplotlib ``Axes`` (or a new one) and returns it; each
-figure function returns a :class:`matplotlib.figure.Figure`. Figures are built with the
-object-oriented API (``Figure()``, not ``pyplot``), so nothing here needs a display or a
-particular backend, no global figure list grows in a long script, and a returned figure shows
-once in Jupyter. To draw into your own ``pyplot`` layout, pass ``ax=``::
+figure function returns an :class:`InlineFigure` (a :class:`matplotlib.figure.Figure`).
+Figures are built with the object-oriented API (not ``pyplot``), so nothing here needs a
+display or a particular backend and no global figure list grows in a long script. In Jupyter a
+figure that ends a cell shows inline, once, with no ``%matplotlib`` magic (it has a PNG repr),
+and ``fig.show()`` displays it there; elsewhere ``fig.show()`` hands it to ``pyplot`` and its
+GUI backend. :func:`figure_set` returns a :class:`FigureSet`, which shows all its figures. To
+draw into your own ``pyplot`` layout, pass ``ax=``::
 
     import drillstring as ds
     from drillstring import plot
@@ -28,17 +31,25 @@ Fig. 6 / 11   | lateral motion    | :func:`plot_lateral` (r(t)) and :func:`plot_
 
 from __future__ import annotations
 
+import io
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
-from matplotlib.patches import Circle
 
-from .config import FIG6_READING, ModelConfig
+from ._extras import missing_extra
+
+try:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle
+except ImportError as exc:
+    raise missing_extra(exc, "plot", "drillstring.plot") from exc
+
+from .display import case_title, reading_label
 from .params import Params
+from .progress import in_jupyter
 
 if TYPE_CHECKING:
     from .config import Config
@@ -46,6 +57,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FIGURE_NAMES",
+    "FigureSet",
+    "InlineFigure",
     "case_title",
     "compare_figure",
     "controller_label",
@@ -91,51 +104,65 @@ _CONTROLLER_NAMES = {
 }
 
 
+# --- display ------------------------------------------------------------------------------------
+
+
+class InlineFigure(Figure):
+    """A :class:`matplotlib.figure.Figure` that displays itself without ``pyplot``.
+
+    IPython shows an object by its ``_repr_png_`` when no formatter is registered for its type
+    (``%matplotlib inline`` registers one for every Figure; either way the figure shows once).
+    """
+
+    def _repr_png_(self) -> bytes:
+        """The figure as PNG bytes, at the ``savefig.dpi`` of the matplotlib settings."""
+        buf = io.BytesIO()
+        self.savefig(buf, format="png")
+        return buf.getvalue()
+
+    def show(self, warn: bool = True) -> None:
+        """In Jupyter, displays the figure in the output of the cell. Elsewhere hands it to
+        ``pyplot`` (matplotlib ≥ 3.11 adopts a figure it did not make) and shows its window as
+        :meth:`matplotlib.figure.Figure.show` does with a GUI backend (non-blocking: end a
+        script with ``matplotlib.pyplot.show()``)."""
+        if in_jupyter():
+            from IPython.display import display
+
+            display(self)
+            return
+        if self.canvas.manager is None:
+            import matplotlib.pyplot as plt
+
+            try:
+                plt.figure(self)
+            except ValueError as exc:
+                raise RuntimeError(
+                    "fig.show() outside Jupyter needs matplotlib >= 3.11 (older versions cannot"
+                    " hand a figure to pyplot); save it with fig.savefig(path) instead"
+                ) from exc
+        super().show(warn)
+
+
+class FigureSet(dict[str, InlineFigure]):
+    """The figures of :func:`figure_set` by name; in Jupyter, as the last expression of a cell,
+    displays each figure in turn (one ``image/png`` output each)."""
+
+    def _ipython_display_(self) -> None:
+        for fig in self.values():
+            fig.show()
+
+    def show(self) -> None:
+        """Shows every figure (:meth:`InlineFigure.show`)."""
+        for fig in self.values():
+            fig.show()
+
+
 # --- titles -------------------------------------------------------------------------------------
 
 
 def controller_label(config: Config) -> str:
     """A short name of the controller of ``config`` (``"LQR"``, ``"open loop"``, ...)."""
     return _CONTROLLER_NAMES.get(config.controller.kind, config.controller.kind)
-
-
-def case_title(config: Config) -> str:
-    """One line saying the case: controller (with gains), ω_d, F_0, and whether it is Table 1.
-
-    >>> from drillstring import Config
-    >>> case_title(Config.paper("lqr"))
-    'Table 1, LQR K = [-20, 10, 1.6, 5.7, 0.013], ω_d = 11.6 rad/s, F_0 = 100 kN'
-    """
-    c = config.controller
-    if c.kind == "open_loop":
-        law = "open loop (V_c = K_m n ω_d)"
-    elif c.kind in ("lqr", "lqr_observer"):
-        gains = ", ".join(f"{g:g}" for g in c.gains)
-        law = ("LQR" if c.kind == "lqr" else "LQR on observer estimate") + f" K = [{gains}]"
-    elif c.kind == "pi":
-        law = f"PI k_p = {c.kp:g}, k_i = {c.ki:g}"
-    else:
-        law = f"torque feedback k_p = {c.kp:g}, k_i = {c.ki:g}, k_t = {c.kt:g}"
-    p = config.params
-    where = "Table 1, " if p == Params.table1() else ""
-    return f"{where}{law}, ω_d = {p.omega_d:g} rad/s, F_0 = {p.f_0 * _KN:g} kN" + reading_label(
-        config
-    )
-
-
-def reading_label(config: Config) -> str:
-    """``""`` for the default readings of Eq. 11 and (A.6), else what differs, e.g.
-    ``"; Fig. 6 reading (arm 2 r_h/3, c_h with d_o/2): qualitative"``."""
-    m = config.model
-    if m == ModelConfig(**FIG6_READING):
-        return "; Fig. 6 reading (arm 2 r_h/3, c_h with d_o/2): qualitative"
-    arms = {"literal": "literal TOB", "flat_bit": "arm 2 r_h/3"}
-    if m.tob_model == "arm":
-        arms["arm"] = f"arm {m.friction_arm:g} m"
-    parts = [arms[m.tob_model]] if m.tob_model in arms else []
-    if m.drag_length == "radius":
-        parts.append("c_h with d_o/2")
-    return f"; {', '.join(parts)}" if parts else ""
 
 
 def _status(res: Result) -> str:
@@ -150,7 +177,7 @@ def _status(res: Result) -> str:
 def _axes(ax: Axes | None) -> Axes:
     if ax is not None:
         return ax
-    fig = Figure(figsize=(8, 3.2), layout="constrained")
+    fig = InlineFigure(figsize=(8, 3.2), layout="constrained")
     return fig.add_subplot()
 
 
@@ -310,7 +337,7 @@ def _paper_number(name: str, res: Result) -> str:
     return f"cf. Fig. {open_fig if res.config.controller.kind == 'open_loop' else closed_fig}"
 
 
-def figure_set(res: Result, title: str | None = None) -> dict[str, Figure]:
+def figure_set(res: Result, title: str | None = None) -> FigureSet:
     """The paper's figure set for one run, one Figure each: ``speeds``, ``wob``, ``torque``,
     ``axial`` and ``lateral`` (r(t) above the orbit), as in Figs. 2-6 / 7-11.
 
@@ -321,7 +348,7 @@ def figure_set(res: Result, title: str | None = None) -> dict[str, Figure]:
         The case; default :func:`case_title` of the run's configuration.
     """
     title = (title or case_title(res.config)) + _status(res)
-    figs: dict[str, Figure] = {}
+    figs = FigureSet()
     what = {
         "speeds": ("Bit and rotary table speeds", plot_speeds),
         "wob": ("Weight on bit", plot_wob),
@@ -329,11 +356,11 @@ def figure_set(res: Result, title: str | None = None) -> dict[str, Figure]:
         "axial": ("Axial displacement at the bit", plot_axial),
     }
     for name, (heading, draw) in what.items():
-        fig = Figure(figsize=(8, 3.4), layout="constrained")
+        fig = InlineFigure(figsize=(8, 3.4), layout="constrained")
         draw(res, fig.add_subplot())
         fig.suptitle(f"{heading} ({_paper_number(name, res)})\n{title}", fontsize="medium")
         figs[name] = fig
-    fig = Figure(figsize=(8, 8.2), layout="constrained")
+    fig = InlineFigure(figsize=(8, 8.2), layout="constrained")
     top, bottom = fig.subfigures(2, 1, height_ratios=(1, 1.7))
     plot_lateral(res, top.add_subplot())
     plot_orbit(res, bottom.add_subplot())
@@ -345,10 +372,10 @@ def figure_set(res: Result, title: str | None = None) -> dict[str, Figure]:
     return figs
 
 
-def overview(res: Result, title: str | None = None) -> Figure:
+def overview(res: Result, title: str | None = None) -> InlineFigure:
     """All panels of the paper's figure set on one page (3 x 2): speeds, WOB, torques, axial
     displacement, r(t) and the orbit."""
-    fig = Figure(figsize=(12, 9.5), layout="constrained")
+    fig = InlineFigure(figsize=(12, 9.5), layout="constrained")
     grid = fig.add_gridspec(3, 2)
     speeds = fig.add_subplot(grid[0, 0])
     wob = fig.add_subplot(grid[0, 1], sharex=speeds)
@@ -407,7 +434,7 @@ def compare_figure(
     results: Mapping[str, Result] | Sequence[Result],
     signals: Iterable[str] = ("bit_speed", "wob", "top_torque", "r"),
     title: str | None = None,
-) -> Figure:
+) -> InlineFigure:
     """Overlay several runs (open vs closed loop, several controllers), one panel per signal.
 
     Parameters
@@ -434,7 +461,7 @@ def compare_figure(
             f"compare_figure: signals must be a non-empty subset of {tuple(COMPARE_SIGNALS)},"
             f" got {tuple(signals)}"
         )
-    fig = Figure(figsize=(10, 2.3 * len(signals) + 1.0), layout="constrained")
+    fig = InlineFigure(figsize=(10, 2.3 * len(signals) + 1.0), layout="constrained")
     axes = fig.subplots(len(signals), 1, sharex=True, squeeze=False)[:, 0]
     # The first run (usually the open loop) is drawn widest and underneath, so that the
     # controlled runs on top of it stay visible.

@@ -11,6 +11,7 @@ use super::system::{Jump, System};
 
 /// Integration options. Every field states its valid range; [`Options::validate`] checks them.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct Options<const N: usize> {
     /// Relative tolerance per component, `> 0` and finite.
     pub rtol: SVector<f64, N>,
@@ -61,6 +62,15 @@ impl<const N: usize> Options<N> {
     }
 
     /// Checks every field against its documented range.
+    ///
+    /// ```
+    /// use drillcore::integrate::{Options, SolveError};
+    ///
+    /// let mut opts = Options::<2>::new(1e-8, 1e-10);
+    /// assert!(opts.validate().is_ok());
+    /// opts.max_steps = 0;
+    /// assert!(matches!(opts.validate(), Err(SolveError::InvalidOption { name: "max_steps", .. })));
+    /// ```
     pub fn validate(&self) -> Result<(), SolveError> {
         let bad = |name, value, allowed| {
             Err(SolveError::InvalidOption {
@@ -103,6 +113,7 @@ impl<const N: usize> Options<N> {
 
 /// Integration counters.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct Stats {
     /// Evaluations of the right-hand side.
     pub n_rhs: usize,
@@ -118,6 +129,7 @@ pub struct Stats {
 
 /// One handled event.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct EventHit {
     /// Time of the crossing.
     pub t: f64,
@@ -141,6 +153,7 @@ pub enum Termination {
 
 /// The result of [`solve`].
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct Outcome<const N: usize> {
     /// Final time.
     pub t: f64,
@@ -156,6 +169,7 @@ pub struct Outcome<const N: usize> {
 
 /// Outputs at requested times collected by [`solve_dense`].
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct Solution<const N: usize> {
     /// Output times (those reached).
     pub t: Vec<f64>,
