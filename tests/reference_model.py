@@ -3,7 +3,8 @@ in POLAR coordinates, for cross-checking the Rust core.
 
 It is deliberately written straight from the paper (and the readings of docs/model.md) and
 shares no code with the ``drillstring`` package: the lumped parameters of Appendix A are
-derived here again from the raw Table 1 numbers. Only free flight is modelled (no wall contact: F_r = F_theta = 0).
+derived here again from the raw Table 1 numbers. Only free flight is modelled (no wall
+contact: F_r = F_theta = 0).
 
 State order (public)::
 
