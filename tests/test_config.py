@@ -305,3 +305,17 @@ def test_property_valid_configs_construct_and_round_trip(f_0, omega_d, r0, kind)
     params = dataclasses.replace(Params.table1(), f_0=f_0, omega_d=omega_d, c_2=0.0)
     cfg = Config(params=params, controller=ControllerConfig(kind=kind), run=RunConfig(r0=r0))
     assert loads(cfg.dumps()) == cfg
+
+
+def test_replace_takes_dotted_keys_and_checks_them_in_the_core():
+    cfg = Config.paper("lqr")
+    heavy = cfg.replace({"params.f_0": 150e3, "run.t_end": 5.0, "mu": 0.25})
+    assert heavy.params.f_0 == 150e3 and heavy.params.mu == 0.25 and heavy.run.t_end == 5.0
+    assert heavy.controller == cfg.controller and cfg.params.f_0 == 1e5  # a copy
+    pi = cfg.replace({"controller.kind": "pi", "controller.kp": 80.0})
+    assert pi.controller.gains is None and pi.controller.kp == 80.0 and pi.controller.ki == 20.0
+    with pytest.raises(ConfigError, match="did you mean 100e3") as info:
+        cfg.replace({"f_0": 100.0})
+    assert info.value.field == "params.f_0"
+    with pytest.raises(ConfigError, match="unknown key 'run.tend'"):
+        cfg.replace({"run.tend": 5.0})
