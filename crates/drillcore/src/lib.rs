@@ -34,6 +34,7 @@
 
 pub mod batch;
 pub mod config;
+pub mod input;
 pub mod integrate;
 pub mod model;
 

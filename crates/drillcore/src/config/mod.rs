@@ -21,20 +21,18 @@
 //! [`RunConfig::model_options`] turns a configuration into the model's [`ModelOptions`].
 //! How to add a parameter or an option: `docs/configuration.md`.
 
-mod error;
 pub mod schema;
-pub mod text;
 #[cfg(feature = "toml")]
 mod toml_file;
 mod value;
 
-pub use error::{ConfigError, ErrorKind};
+pub use crate::input::{text, ConfigError, ErrorKind};
 pub use schema::{Field, Hint, Kind, Range, FIELDS, SECTIONS};
 pub use value::Value;
 
 use crate::model::{
-    ContactOptions, Controller, Derived, DragLength, InitialConditions, ModelOptions, Params,
-    TobModel, WallModel, TABLE1_GAINS,
+    ContactOptions, Controller, Derived, DragLength, InitialConditions, ModelError, ModelOptions,
+    Params, TobModel, WallModel, TABLE1_GAINS,
 };
 
 /// The control law of the motor voltage (the `controller.kind` key).
@@ -520,6 +518,22 @@ impl RunConfig {
             max_steps: s.max_steps,
             cancel: None,
         }
+    }
+}
+
+impl Default for ModelOptions {
+    /// The options of [`RunConfig::default`] (the one place defaults are written).
+    fn default() -> Self {
+        RunConfig::default().model_options()
+    }
+}
+
+impl Params {
+    /// Checks every field against its range in the configuration schema and the relations
+    /// between them ([`check_params`]); the error names the first offending field, its value
+    /// and the allowed range.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        check_params(self).map_err(|e| ModelError::InvalidConfig(e.with_prefix("params")))
     }
 }
 

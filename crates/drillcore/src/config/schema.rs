@@ -7,10 +7,10 @@
 
 use std::f64::consts::PI;
 
-use super::error::ConfigError;
-use super::text::{g, g_prec, tuple};
 use super::value::Value;
+use super::ConfigError;
 use super::{ControllerKind, DragReading, RunConfig, TobReading, WallKind};
+use crate::input::text::{g, g_prec, tuple};
 
 /// The sections of a configuration, in TOML order.
 pub const SECTIONS: [&str; 6] = ["params", "controller", "wall", "solver", "run", "model"];
@@ -236,7 +236,7 @@ pub struct UsedBy {
 impl UsedBy {
     /// `… is not used by controller kind 'lqr' (only by ('pi', 'torque_feedback'))`.
     pub fn explain(&self, name: &str, cfg: &RunConfig) -> String {
-        let current = super::text::quote((self.current)(cfg), usize::MAX);
+        let current = crate::input::text::quote((self.current)(cfg), usize::MAX);
         format!(
             "{name} is not used by {} {current} (only by {})",
             self.by, self.text
@@ -378,8 +378,10 @@ impl Field {
                 match names.iter().position(|n| n == s) {
                     Some(i) => set(cfg, i),
                     None => {
-                        let hint = super::text::closest(s, names)
-                            .map(|c| format!("; did you mean {}?", super::text::quote(c, 80)))
+                        let hint = crate::input::text::closest(s, names)
+                            .map(|c| {
+                                format!("; did you mean {}?", crate::input::text::quote(c, 80))
+                            })
                             .unwrap_or_default();
                         let mut e = ConfigError::value(
                             name,

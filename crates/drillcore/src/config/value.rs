@@ -1,7 +1,7 @@
 //! A configuration value as read from TOML or handed over by a binding, before it is checked
 //! against the schema.
 
-use super::text;
+use crate::input::text;
 
 /// A value of a configuration table: what TOML (or a Python dict) can hold.
 #[derive(Clone, Debug, PartialEq)]

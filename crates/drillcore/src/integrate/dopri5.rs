@@ -6,7 +6,7 @@ use nalgebra::SVector;
 use super::controller::{self, PiController};
 use super::dense::Dense;
 use super::error::SolveError;
-use super::solve::{Options, Stats};
+use super::options::{Options, Stats};
 use super::system::System;
 use super::tableau::{A, C, E, ORDER};
 

@@ -8,6 +8,7 @@
 //! * `controller` (internal): PI step-size control and Hairer's initial step;
 //! * [`dopri5`]: one adaptive step (FSAL, error estimate, stiffness detection);
 //! * `events` (internal): sign-change detection with interior sampling and root refinement;
+//! * [`options`]: the [`Options`] of an integration and its [`Stats`];
 //! * [`solve`](mod@solve): the driver loop (outputs, events, jumps, restarts) and its [`Options`].
 //!
 //! Limits, stated plainly: events are detected by sign changes at the step ends and at
@@ -58,11 +59,13 @@ pub mod dense;
 pub mod dopri5;
 pub mod error;
 mod events;
+pub mod options;
 pub mod solve;
 pub mod system;
 mod tableau;
 
 pub use cancel::Cancel;
 pub use error::SolveError;
-pub use solve::{solve, solve_dense, EventHit, Options, Outcome, Solution, Stats, Termination};
+pub use options::{Options, Stats};
+pub use solve::{solve, solve_dense, EventHit, Outcome, Solution, Termination};
 pub use system::{Direction, Jump, System};

@@ -37,7 +37,7 @@ pub mod wall;
 
 use thiserror::Error;
 
-use crate::config::{ConfigError, RunConfig};
+use crate::input::ConfigError;
 use crate::integrate::{Cancel, SolveError};
 
 pub use bit::TobModel;
@@ -66,7 +66,7 @@ pub use summary::{RunSummary, Sample, Summary, SummaryAccumulator, STICK_SPEED};
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum ModelError {
     /// A [`Params`] field is outside its allowed range, or the parameters are inconsistent
-    /// (the checks of the configuration schema, [`crate::config::check_params`]).
+    /// (the checks of the configuration schema, `crate::config::check_params`).
     #[error(transparent)]
     InvalidConfig(#[from] ConfigError),
     /// A [`ModelOptions`] field is outside its allowed range.
@@ -241,13 +241,6 @@ pub struct ModelOptions {
     /// A flag that stops the run at its next step (the outputs so far are kept and the
     /// failure is `interrupted`). Default none.
     pub cancel: Option<Cancel>,
-}
-
-impl Default for ModelOptions {
-    /// The options of [`RunConfig::default`] (the one place defaults are written).
-    fn default() -> Self {
-        RunConfig::default().model_options()
-    }
 }
 
 impl ModelOptions {

@@ -5,8 +5,6 @@
 
 use std::f64::consts::PI;
 
-use super::ModelError;
-
 /// Every quantity of the paper's Table 1 (plus Poisson's ratio, the wall restitution and the
 /// wall friction, which the paper does not give), in SI units, named after the nomenclature.
 ///
@@ -138,14 +136,6 @@ impl Params {
             restitution: 0.5,
             mu_w: 0.3,
         }
-    }
-
-    /// Checks every field against its range in the configuration schema and the relations
-    /// between them ([`crate::config::check_params`]); the error names the first offending
-    /// field, its value and the allowed range.
-    pub fn validate(&self) -> Result<(), ModelError> {
-        crate::config::check_params(self)
-            .map_err(|e| ModelError::InvalidConfig(e.with_prefix("params")))
     }
 
     /// Rate of penetration, Eq. 13: ROP = c_1 F_0 sqrt(ω_d) + c_2, m/s (F_0 in N).
@@ -374,6 +364,7 @@ impl CriticalFrequencies {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::ModelError;
 
     #[test]
     fn table1_is_valid_and_rop_positive() {
