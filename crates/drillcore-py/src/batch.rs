@@ -4,9 +4,8 @@
 
 use drillcore::batch::{
     run_overrides, series_times, CaseFailure, CaseFormations, CaseResult, Overrides, SeriesSpec,
-    Signal,
 };
-use drillcore::config::{ConfigError, Value};
+use drillcore::config::ConfigError;
 use drillcore::model::formation::{LayerTemplate, LAYER_FIELDS};
 use drillcore::model::ModelError;
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
@@ -237,56 +236,9 @@ pub fn simulate_batch<'py>(
     Ok(out)
 }
 
-/// The `series` argument: `{"signals": [names], "every": k}`.
+/// The `series` argument: `{"signals": [names], "every": k}` ([`SeriesSpec::from_table`]).
 fn read_series(d: &Bound<'_, PyDict>, ov: &Overrides) -> PyResult<SeriesSpec> {
-    let py = d.py();
-    let err = |key: &str, message: String, allowed: &str| {
-        config_err(py, &ConfigError::value(key, message, allowed))
-    };
-    let allowed = Signal::ALL.map(Signal::name).join(", ");
-    let mut spec = SeriesSpec {
-        every: 1,
-        signals: Vec::new(),
-    };
-    for (key, v) in table(d, 1)? {
-        match (key.as_str(), v) {
-            ("every", Value::Int(k)) if k >= 1 => spec.every = k as usize,
-            ("every", v) => {
-                let message = format!("series.every = {} must be an integer >= 1", v.repr());
-                return Err(err("series.every", message, "integer >= 1"));
-            }
-            ("signals", Value::List(names)) => {
-                for name in names {
-                    let found = match &name {
-                        Value::Text(s) => Signal::from_name(s),
-                        _ => None,
-                    };
-                    let message =
-                        format!("unknown series signal {}; allowed: {allowed}", name.repr());
-                    spec.signals
-                        .push(found.ok_or_else(|| err("series.signals", message, &allowed))?);
-                }
-            }
-            ("signals", _) => {
-                let message = "series.signals must be a list of signal names".to_string();
-                return Err(err("series.signals", message, &allowed));
-            }
-            (other, _) => {
-                let message = format!("unknown series key {other:?}; allowed: signals, every");
-                return Err(err(&format!("series.{other}"), message, "signals, every"));
-            }
-        }
-    }
-    if ov.keys().iter().any(|k| k == "run.t_end" || k == "run.dt") {
-        let message =
-            "series needs one time grid: run.t_end and run.dt cannot be overridden per case";
-        return Err(err(
-            "series",
-            message.into(),
-            "no run.t_end / run.dt overrides",
-        ));
-    }
-    Ok(spec)
+    SeriesSpec::from_table(&table(d, 1)?, ov).map_err(|e| config_err(d.py(), &e))
 }
 
 fn columns_of<'py>(py: Python<'py>, results: &[CaseResult]) -> PyResult<Bound<'py, PyDict>> {

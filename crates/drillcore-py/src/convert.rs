@@ -1,7 +1,7 @@
 //! Python objects ↔ configuration values, and core errors → the package's exceptions.
 
 use drillcore::config::{ConfigError, RunConfig, Value};
-use drillcore::model::{ModelError, ObserverError};
+use drillcore::model::ModelError;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
@@ -145,40 +145,8 @@ pub fn config_err(py: Python<'_>, e: &ConfigError) -> PyErr {
 /// Maps a core error: configuration errors to `ConfigError` naming the key, integration
 /// failures to `RuntimeError` with their time.
 pub fn model_err(py: Python<'_>, e: &ModelError) -> PyErr {
-    let c = match e {
-        ModelError::InvalidConfig(c) => c.clone(),
-        ModelError::InvalidOption {
-            field,
-            value,
-            allowed,
-        } => ConfigError::out_of_range(field, *value, allowed.to_string(), None),
-        ModelError::InvalidLayer {
-            layer,
-            field,
-            value,
-            allowed,
-        } => {
-            let key = format!("formation.{field}[{layer}]");
-            let mut c = ConfigError::out_of_range(&key, *value, allowed.clone(), None);
-            c.message = c.message.replacen(
-                " is out of range",
-                &format!(" is out of range (formation layer {layer})"),
-                1,
-            );
-            c
-        }
-        ModelError::InvalidObserver(o) => {
-            let mut c = ConfigError::value(
-                &format!("observer.{}", o.name()),
-                o.to_string(),
-                "see the message",
-            );
-            if let ObserverError::NonFinite { value, .. } = *o {
-                c.number = Some(value);
-            }
-            c
-        }
-        ModelError::Solve(s) => return PyRuntimeError::new_err(s.to_string()),
-    };
-    config_err(py, &c)
+    match e.config_error() {
+        Some(c) => config_err(py, &c),
+        None => PyRuntimeError::new_err(e.to_string()),
+    }
 }

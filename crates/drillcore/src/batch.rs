@@ -165,6 +165,64 @@ pub struct SeriesSpec {
     pub signals: Vec<Signal>,
 }
 
+impl SeriesSpec {
+    /// A request laid out as `{signals = [names], every = k}` (every ≥ 1, default 1), for a
+    /// batch with `overrides` (which must not change the time grid).
+    pub fn from_table(
+        entries: &[(String, Value)],
+        overrides: &Overrides,
+    ) -> Result<Self, ConfigError> {
+        let allowed = Signal::ALL.map(Signal::name).join(", ");
+        let mut spec = SeriesSpec {
+            every: 1,
+            signals: Vec::new(),
+        };
+        for (key, v) in entries {
+            match (key.as_str(), v) {
+                ("every", Value::Int(k)) if *k >= 1 => spec.every = *k as usize,
+                ("every", v) => {
+                    let message = format!("series.every = {} must be an integer >= 1", v.repr());
+                    return Err(ConfigError::value("series.every", message, "integer >= 1"));
+                }
+                ("signals", Value::List(names)) => {
+                    for name in names {
+                        let found = match name {
+                            Value::Text(s) => Signal::from_name(s),
+                            _ => None,
+                        };
+                        let message =
+                            format!("unknown series signal {}; allowed: {allowed}", name.repr());
+                        let signal = found.ok_or_else(|| {
+                            ConfigError::value("series.signals", message, &allowed)
+                        })?;
+                        spec.signals.push(signal);
+                    }
+                }
+                ("signals", _) => {
+                    let message = "series.signals must be a list of signal names".to_string();
+                    return Err(ConfigError::value("series.signals", message, allowed));
+                }
+                (other, _) => {
+                    let message = format!("unknown series key {other:?}; allowed: signals, every");
+                    let key = format!("series.{other}");
+                    return Err(ConfigError::value(&key, message, "signals, every"));
+                }
+            }
+        }
+        if overrides
+            .keys()
+            .iter()
+            .any(|k| k == "run.t_end" || k == "run.dt")
+        {
+            let message = "series needs one time grid: run.t_end and run.dt cannot be \
+                           overridden per case";
+            let allowed = "no run.t_end / run.dt overrides";
+            return Err(ConfigError::value("series", message.into(), allowed));
+        }
+        Ok(spec)
+    }
+}
+
 impl CaseResult {
     /// Whether the case ran to `t_end`.
     pub fn ok(&self) -> bool {

@@ -108,6 +108,43 @@ impl ModelError {
         }
     }
 
+    /// This error as a configuration error naming the key as the configuration spells it
+    /// (`params.k_c`, `formation.k_c[1]`, `observer.A`); `None` for an integration failure.
+    pub fn config_error(&self) -> Option<ConfigError> {
+        Some(match self {
+            ModelError::InvalidConfig(c) => c.clone(),
+            ModelError::InvalidOption {
+                field,
+                value,
+                allowed,
+            } => ConfigError::out_of_range(field, *value, allowed.to_string(), None),
+            ModelError::InvalidLayer {
+                layer,
+                field,
+                value,
+                allowed,
+            } => {
+                let key = format!("formation.{field}[{layer}]");
+                let mut c = ConfigError::out_of_range(&key, *value, allowed.clone(), None);
+                c.message = c.message.replacen(
+                    " is out of range",
+                    &format!(" is out of range (formation layer {layer})"),
+                    1,
+                );
+                c
+            }
+            ModelError::InvalidObserver(o) => {
+                let key = format!("observer.{}", o.name());
+                let mut c = ConfigError::value(&key, o.to_string(), "see the message");
+                if let ObserverError::NonFinite { value, .. } = *o {
+                    c.number = Some(value);
+                }
+                c
+            }
+            ModelError::Solve(_) => return None,
+        })
+    }
+
     /// A short machine-readable name: `invalid_config` for parameters, options and layers;
     /// for integration failures `step_size_too_small`, `too_many_steps`,
     /// `event_accumulation`, `non_finite`, `interrupted` or `invalid_input`.
