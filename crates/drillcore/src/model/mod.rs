@@ -38,7 +38,7 @@ pub mod wall;
 use thiserror::Error;
 
 use crate::input::ConfigError;
-use crate::integrate::{Cancel, SolveError};
+use crate::integrate::{Cancel, Options, SolveError};
 
 pub use bit::TobModel;
 pub use contact::WallContact;
@@ -281,6 +281,21 @@ pub struct ModelOptions {
 }
 
 impl ModelOptions {
+    /// The integrator options of a run with these options, for the drillstring or a system
+    /// that wraps it with more states (the observer loop).
+    pub fn integrator_options<const N: usize>(&self) -> Options<N> {
+        let mut iopts = Options::<N>::new(self.rtol, self.atol);
+        iopts.max_step = self.max_step;
+        iopts.event_samples = self.event_samples;
+        iopts.max_steps = self.max_steps;
+        iopts.cancel = self.cancel;
+        // Ordinary event bursts (wall hit + mode change at one instant) are not accumulation;
+        // a genuine Zeno sequence is caught by the chatter logic long before this.
+        iopts.zeno_events = 1000;
+        iopts.zeno_window = 1e-6;
+        iopts
+    }
+
     /// Checks the options (the controller gains, tolerances, times and contact settings).
     pub fn validate(&self, p: &Params) -> Result<(), ModelError> {
         fn bad(field: &'static str, value: f64, allowed: &'static str) -> ModelError {

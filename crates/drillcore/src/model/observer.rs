@@ -41,9 +41,8 @@ use crate::integrate::{self, Direction, Jump, System};
 
 use super::contact::WallContact;
 use super::hybrid::Drillstring;
-use super::outputs::{output_times, record_observed, Simulation};
+use super::outputs::{output_times, Simulation};
 use super::rhs::accelerations;
-use super::simulate::integrator_options;
 use super::state::{idx, State};
 use super::summary::SummaryAccumulator;
 use super::{Controller, Formation, Model, ModelError, ModelOptions, Params};
@@ -427,7 +426,7 @@ pub fn simulate_observed_formation(
     let mut sys = ObservedDrillstring::wrap(inner, *observer);
     let y0 = sys.initial_state();
     let times = output_times(opts.t_end, opts.output_dt);
-    let iopts = integrator_options::<N_OBSERVED>(&opts);
+    let iopts = opts.integrator_options::<N_OBSERVED>();
 
     let mut sim = Simulation::with_capacity(times.len(), model.f_bar);
     let mut acc = SummaryAccumulator::new(times.len(), params.omega_d);
@@ -446,7 +445,7 @@ pub fn simulate_observed_formation(
                 let x = ObservedDrillstring::model_state(y);
                 let v_c = s.voltage(&z);
                 let estimate = omega_d + z[zidx::BIT_SPEED];
-                acc.push(&record_observed(sim, &s.inner, t, &x, v_c, estimate));
+                acc.push(&sim.record_controlled(&s.inner, t, &x, v_c, estimate));
             },
         )
     };
@@ -459,7 +458,7 @@ pub fn simulate_observed_formation(
     sim.summary = acc.finish(&sys.inner.counts);
     sim.failure = sim
         .failure
-        .or_else(|| super::simulate::non_finite(&sim.summary, acc.t_last));
+        .or_else(|| sim.summary.non_finite_failure(acc.t_last()));
     Ok(sim)
 }
 

@@ -141,8 +141,9 @@ struct Observed {
 }
 
 impl Simulation {
-    /// An empty simulation with room for `n` output samples.
-    pub(crate) fn with_capacity(n: usize, f_bar: f64) -> Self {
+    /// An empty simulation with room for `n` output samples (for a system that wraps the
+    /// drillstring and records with [`Simulation::record_controlled`]).
+    pub fn with_capacity(n: usize, f_bar: f64) -> Self {
         Self {
             t: Vec::with_capacity(n),
             y: Vec::with_capacity(n),
@@ -165,6 +166,23 @@ impl Simulation {
         self.t.push(t);
         self.y.push(*y);
         self.wall.push(SampleWall::of(s.wall));
+    }
+
+    /// Stores the output sample (t, y) of a system that wraps `s` with a controller of its
+    /// own states (the observer loop), with that controller's motor voltage `v_c` and
+    /// bit-speed estimate, and returns the sample the summary uses.
+    pub fn record_controlled(
+        &mut self,
+        s: &Drillstring,
+        t: f64,
+        y: &State,
+        v_c: f64,
+        bit_speed_estimate: f64,
+    ) -> Sample {
+        self.record(s, t, y);
+        self.observed.v_c.push(v_c);
+        self.observed.bit_speed_estimate.push(bit_speed_estimate);
+        sample(s, t, y)
     }
 
     /// The states in public order `[r, ṙ, θ, θ̇, φ, φ̇, φ_rt, φ̇_rt, I, x, ẋ]` at `t`
@@ -226,20 +244,4 @@ pub fn output_times(t_end: f64, dt: f64) -> Vec<f64> {
         t.push(t_end);
     }
     t
-}
-
-/// Stores the output sample (t, y) of the observer loop, with the observer's motor voltage
-/// `v_c` and bit-speed estimate, and returns the sample the summary uses.
-pub(crate) fn record_observed(
-    sim: &mut Simulation,
-    s: &Drillstring,
-    t: f64,
-    y: &State,
-    v_c: f64,
-    bit_speed_estimate: f64,
-) -> Sample {
-    sim.record(s, t, y);
-    sim.observed.v_c.push(v_c);
-    sim.observed.bit_speed_estimate.push(bit_speed_estimate);
-    sample(s, t, y)
 }

@@ -1,7 +1,7 @@
 //! Running the model: whole runs with stored outputs, summary-only runs, and the right-hand
 //! side in the public state order.
 
-use crate::integrate::{self, Options, Stats};
+use crate::integrate::{self, Stats};
 
 use super::contact::WallContact;
 use super::formation::Formation;
@@ -9,22 +9,8 @@ use super::hybrid::Drillstring;
 use super::outputs::{output_times, Simulation};
 use super::rhs::accelerations;
 use super::state::{idx, to_internal, State};
-use super::summary::{sample, RunSummary, Sample, Summary, SummaryAccumulator};
+use super::summary::{sample, RunSummary, Sample, SummaryAccumulator};
 use super::{Model, ModelError, ModelOptions, Params};
-
-/// Integrator options of a run (shared with wrapper systems of more states).
-pub(crate) fn integrator_options<const N: usize>(opts: &ModelOptions) -> Options<N> {
-    let mut iopts = Options::<N>::new(opts.rtol, opts.atol);
-    iopts.max_step = opts.max_step;
-    iopts.event_samples = opts.event_samples;
-    iopts.max_steps = opts.max_steps;
-    iopts.cancel = opts.cancel;
-    // Ordinary event bursts (wall hit + mode change at one instant) are not accumulation; a
-    // genuine Zeno sequence is caught by the chatter logic long before this.
-    iopts.zeno_events = 1000;
-    iopts.zeno_window = 1e-6;
-    iopts
-}
 
 /// Runs the model: validates `params` and `opts` (an invalid configuration is an `Err`),
 /// integrates from the initial state of [`Model::initial_state`] to `opts.t_end` and returns
@@ -60,15 +46,10 @@ pub fn simulate_formation(
     sim.events = std::mem::take(&mut sys.log);
     sim.frictionless_fallbacks = sys.frictionless_fallbacks;
     sim.summary = acc.finish(&sys.counts);
-    sim.failure = sim.failure.or_else(|| non_finite(&sim.summary, acc.t_last));
+    sim.failure = sim
+        .failure
+        .or_else(|| sim.summary.non_finite_failure(acc.t_last()));
     Ok(sim)
-}
-
-/// A summary with a non-finite metric is a failed run (`non_finite` at the last output time).
-pub(crate) fn non_finite(summary: &Summary, t_last: f64) -> Option<ModelError> {
-    summary
-        .first_non_finite()
-        .map(|_| ModelError::Solve(integrate::SolveError::NonFinite { t: t_last }))
 }
 
 /// Runs `formation` like [`simulate_formation`] but keeps only the summary ([`RunSummary`]).
@@ -105,7 +86,7 @@ pub fn simulate_summary_with(
         frictionless_fallbacks: sys.frictionless_fallbacks,
         counts: sys.counts,
         final_layer: sys.layer,
-        t_reached: acc.t_last,
+        t_reached: acc.t_last(),
         ..Default::default()
     };
     match result {
@@ -113,7 +94,9 @@ pub fn simulate_summary_with(
         Err(e) => out.failure = Some(ModelError::Solve(e)),
     }
     out.summary = acc.finish(&sys.counts);
-    out.failure = out.failure.or_else(|| non_finite(&out.summary, acc.t_last));
+    out.failure = out
+        .failure
+        .or_else(|| out.summary.non_finite_failure(acc.t_last()));
     Ok(out)
 }
 
@@ -125,7 +108,7 @@ pub(crate) fn run(
 ) -> Result<Stats, integrate::SolveError> {
     let opts = sys.model.options;
     let y0 = sys.model.initial_state();
-    let iopts = integrator_options::<11>(&opts);
+    let iopts = opts.integrator_options::<11>();
     integrate::solve(sys, 0.0, y0, opts.t_end, times, &iopts, out).map(|o| o.stats)
 }
 

@@ -69,6 +69,13 @@ impl Summary {
             .map(|(name, _)| name)
     }
 
+    /// A run whose summary has a non-finite metric has failed, whatever the integrator said:
+    /// `non_finite` at `t`, the last output time.
+    pub fn non_finite_failure(&self, t: f64) -> Option<ModelError> {
+        self.first_non_finite()
+            .map(|_| ModelError::Solve(crate::integrate::SolveError::NonFinite { t }))
+    }
+
     /// The count metrics by name.
     pub fn counts(&self) -> [(&'static str, usize); 2] {
         [
@@ -184,7 +191,7 @@ pub struct SummaryAccumulator {
     half: usize,
     omega_d: f64,
     n: usize,
-    pub(crate) t_last: f64,
+    t_last: f64,
     peak_bit_speed: f64,
     min_bit_speed: f64,
     n_stick: usize,
@@ -221,6 +228,11 @@ impl SummaryAccumulator {
             max_table_dev: 0.0,
             n_wall: 0,
         }
+    }
+
+    /// The time of the last sample pushed (0 before any), s.
+    pub fn t_last(&self) -> f64 {
+        self.t_last
     }
 
     /// Adds one output sample.
