@@ -56,7 +56,7 @@ PY_TYPES = {"real": "float", "integer": "int", "bool": "bool", "choice": "str"}
 
 def render() -> str:
     schema = _drillcore.config_schema()
-    floats, counts = _drillcore.summary_names()
+    floats, counts, units = _drillcore.summary_names()
     batch_floats, batch_counts, signals = _drillcore.batch_names()
     derived = list(_drillcore.derived({}))
     lines = [
@@ -89,6 +89,8 @@ def render() -> str:
         "#: Summary metrics of a run: floats, then counts.",
         f"SUMMARY_FLOATS: tuple[str, ...] = {tuple(floats)!r}",
         f"SUMMARY_COUNTS: tuple[str, ...] = {tuple(counts)!r}",
+        "#: The SI unit of each summary metric (empty for fractions and counts).",
+        f"SUMMARY_UNITS: dict[str, str] = {dict(units)!r}",
         "",
         "#: Columns of a batch result (``_drillcore.simulate_batch``): floats, then counts.",
         f"BATCH_FLOATS: tuple[str, ...] = {tuple(batch_floats)!r}",

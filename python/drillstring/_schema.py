@@ -86,6 +86,8 @@ DERIVED_NAMES: tuple[str, ...] = ('i_a', 'i_p', 'shear_modulus', 'j', 'm', 'm_f'
 #: Summary metrics of a run: floats, then counts.
 SUMMARY_FLOATS: tuple[str, ...] = ('peak_bit_speed', 'min_bit_speed', 'stick_fraction', 'off_bottom_fraction', 'peak_lateral', 'rms_top_torque', 'peak_top_torque', 'mean_wob_last_half', 'mean_bit_speed_last_half', 'max_table_speed_deviation', 'wall_contact_fraction')
 SUMMARY_COUNTS: tuple[str, ...] = ('n_impacts', 'n_lift_offs')
+#: The SI unit of each summary metric (empty for fractions and counts).
+SUMMARY_UNITS: dict[str, str] = {'peak_bit_speed': 'rad/s', 'min_bit_speed': 'rad/s', 'stick_fraction': '', 'off_bottom_fraction': '', 'peak_lateral': 'm', 'rms_top_torque': 'N m', 'peak_top_torque': 'N m', 'mean_wob_last_half': 'N', 'mean_bit_speed_last_half': 'rad/s', 'max_table_speed_deviation': 'rad/s', 'wall_contact_fraction': '', 'n_impacts': '', 'n_lift_offs': ''}
 
 #: Columns of a batch result (``_drillcore.simulate_batch``): floats, then counts.
 BATCH_FLOATS: tuple[str, ...] = ('peak_bit_speed', 'min_bit_speed', 'stick_fraction', 'off_bottom_fraction', 'peak_lateral', 'rms_top_torque', 'peak_top_torque', 'mean_wob_last_half', 'mean_bit_speed_last_half', 'max_table_speed_deviation', 'wall_contact_fraction', 'f_bar', 't_reached')

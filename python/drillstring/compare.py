@@ -32,6 +32,7 @@ try:
 except ImportError as exc:
     raise missing_extra(exc, "study", "drillstring.compare") from exc
 
+from . import _schema
 from .config import CONTROLLER_KINDS, Config, ControllerConfig, RunConfig
 from .errors import ConfigError
 from .plot import InlineFigure, compare_figure, controller_label
@@ -53,24 +54,18 @@ CONTROLLERS = ("open_loop", "pi", "torque_feedback", "lqr", "lqr_observer")
 #: in the table instead of stopping the comparison.
 OPTIONAL_KINDS = ("lqr_observer",)
 
-#: Unit of every metric column of :func:`summary_table` ("" for counts and fractions).
-METRIC_UNITS = {
-    "peak_bit_speed": "rad/s",
-    "min_bit_speed": "rad/s",
-    "stick_fraction": "",
-    "off_bottom_fraction": "",
-    "peak_lateral": "m",
-    "rms_top_torque": "N m",
-    "peak_top_torque": "N m",
-    "mean_wob_last_half": "N",
-    "mean_bit_speed_last_half": "rad/s",
-    "bit_speed_std_last_half": "rad/s",
-    "max_table_speed_deviation": "rad/s",
-    "peak_v_c_deviation": "V",
-    "wall_contact_fraction": "",
-    "n_impacts": "",
-    "n_lift_offs": "",
+#: Metrics the comparison adds to the run summary, each after the summary metric it follows.
+_EXTRA_METRICS = {
+    "mean_bit_speed_last_half": (("bit_speed_std_last_half", "rad/s"),),
+    "max_table_speed_deviation": (("peak_v_c_deviation", "V"),),
 }
+
+#: Unit of every metric column of :func:`summary_table` ("" for counts and fractions).
+METRIC_UNITS = dict(
+    item
+    for name, unit in _schema.SUMMARY_UNITS.items()
+    for item in ((name, unit), *_EXTRA_METRICS.get(name, ()))
+)
 
 Progress = Callable[[str], None]
 

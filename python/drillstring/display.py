@@ -11,6 +11,7 @@ import dataclasses
 from html import escape
 from typing import TYPE_CHECKING, Any
 
+from . import _schema
 from .params import Params
 
 if TYPE_CHECKING:
@@ -27,21 +28,7 @@ __all__ = [
 ]
 
 #: Unit of every entry of ``Result.summary`` ("" for counts and fractions).
-SUMMARY_UNITS = {
-    "peak_bit_speed": "rad/s",
-    "min_bit_speed": "rad/s",
-    "stick_fraction": "",
-    "off_bottom_fraction": "",
-    "peak_lateral": "m",
-    "rms_top_torque": "N m",
-    "peak_top_torque": "N m",
-    "mean_wob_last_half": "N",
-    "mean_bit_speed_last_half": "rad/s",
-    "max_table_speed_deviation": "rad/s",
-    "wall_contact_fraction": "",
-    "n_impacts": "",
-    "n_lift_offs": "",
-}
+SUMMARY_UNITS = _schema.SUMMARY_UNITS
 
 _STYLE = "border-collapse:collapse;text-align:right;font-variant-numeric:tabular-nums"
 _HEAD = "text-align:left;padding-right:1.5em"

@@ -259,13 +259,18 @@ fn check_config(config: &Bound<'_, PyDict>) -> PyResult<()> {
 }
 
 /// The names of the summary metrics of a run (floats, then counts), as `simulate` returns
-/// them.
+/// them, and the unit of each.
 #[pyfunction]
-fn summary_names() -> (Vec<&'static str>, Vec<&'static str>) {
+fn summary_names() -> (
+    Vec<&'static str>,
+    Vec<&'static str>,
+    Vec<(&'static str, &'static str)>,
+) {
     let s = model::Summary::default();
     (
         s.floats().map(|(n, _)| n).to_vec(),
         s.counts().map(|(n, _)| n).to_vec(),
+        model::Summary::UNITS.to_vec(),
     )
 }
 

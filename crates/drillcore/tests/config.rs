@@ -98,3 +98,19 @@ fn an_override_gets_the_message_of_a_single_run() {
     let e = Overrides::new(&base, vec![("wall.k_w".into(), vec![1e7])]).unwrap_err();
     assert!(e.message.contains("wall model 'impact'"), "{e}");
 }
+
+#[test]
+fn every_summary_metric_has_its_unit() {
+    let s = drillcore::model::Summary::default();
+    let names: Vec<&str> = s
+        .floats()
+        .iter()
+        .map(|(n, _)| *n)
+        .chain(s.counts().iter().map(|(n, _)| *n))
+        .collect();
+    let units: Vec<&str> = drillcore::model::Summary::UNITS
+        .iter()
+        .map(|(n, _)| *n)
+        .collect();
+    assert_eq!(units, names);
+}

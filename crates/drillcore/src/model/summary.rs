@@ -60,6 +60,24 @@ impl Summary {
         ]
     }
 
+    /// The SI unit of each metric, in the order of [`Summary::floats`] then
+    /// [`Summary::counts`] (empty for fractions and counts).
+    pub const UNITS: [(&'static str, &'static str); 13] = [
+        ("peak_bit_speed", "rad/s"),
+        ("min_bit_speed", "rad/s"),
+        ("stick_fraction", ""),
+        ("off_bottom_fraction", ""),
+        ("peak_lateral", "m"),
+        ("rms_top_torque", "N m"),
+        ("peak_top_torque", "N m"),
+        ("mean_wob_last_half", "N"),
+        ("mean_bit_speed_last_half", "rad/s"),
+        ("max_table_speed_deviation", "rad/s"),
+        ("wall_contact_fraction", ""),
+        ("n_impacts", ""),
+        ("n_lift_offs", ""),
+    ];
+
     /// The first float metric that is not finite, if any (a run that produced one has
     /// failed, whatever the integrator said).
     pub fn first_non_finite(&self) -> Option<&'static str> {
