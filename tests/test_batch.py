@@ -122,11 +122,11 @@ def test_per_case_layered_formation(base):
     i = kinds.index("layer_change")
     assert single["events"]["layer"][i] == 1
     assert abs(single["events"]["t"][i] - 2.0) < 1e-9
-    # A list of layer dicts: the same layers for every case.
+    # Arrays of shape (n_layers,): the same layers for every case.
     same = core.simulate_batch(
         base,
         {"params.mu": np.full(n, 0.3)},
-        formation=[{"thickness": 2.0 * rop}, {"thickness": math.inf, "k_c": 2.5e6}],
+        formation={"thickness": np.array([2.0 * rop, math.inf]), "k_c": np.array([np.nan, 2.5e6])},
     )
     assert same["final_layer"].tolist() == [1, 1, 1]
     assert same["peak_bit_speed"][1] == got["peak_bit_speed"][1]

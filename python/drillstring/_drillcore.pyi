@@ -1,10 +1,13 @@
 """Type stubs of the Rust extension ``drillstring._drillcore`` (crate ``drillcore-py``).
 
-Every function takes the flat configuration dict of ``Config.to_core_dict()``: keys
-``"<section>.<field>"`` (``params.*``, ``controller.*``, ``wall.*``, ``solver.*``, ``run.*``,
-``model.*``); missing keys take their defaults (Table 1, Rust ``ModelOptions``). Bad keys or
-values raise ``drillstring.errors.ConfigError`` (a ``ValueError``) or ``ConfigTypeError`` (also
-a ``TypeError``) naming the key.
+Every function takes the flat configuration dict of ``Config.to_core_dict()``: the dotted keys
+of the core's schema (``params.f_0``, ``controller.gains``, ...; ``docs/configuration.md``);
+missing keys take their defaults (Rust ``RunConfig::default()``: Table 1, open loop). The core
+checks every value (``drillcore::config``); bad keys or values raise
+``drillstring.errors.ConfigError`` (a ``ValueError``) or ``ConfigTypeError`` (also a
+``TypeError``) naming the key. Long work runs with the GIL released on a worker thread while the
+calling thread polls for signals: Ctrl-C stops it at the next step (``KeyboardInterrupt``); a
+panic in the core is a ``RuntimeError``.
 
 Layered formation in the flat dict (optional; read by ``simulate`` and as the default formation
 of ``simulate_batch``): ``formation.<field>`` for ``field`` in ``thickness, k_c, s_0, mu, zeta,
@@ -63,13 +66,42 @@ def simulate(
 def derivative(config: dict[str, Any], t: float, state: FloatArray) -> FloatArray: ...
 def derivatives(config: dict[str, Any], t: FloatArray, states: FloatArray) -> FloatArray: ...
 def initial_state(config: dict[str, Any]) -> tuple[FloatArray, float]: ...
-def derived(config: dict[str, Any]) -> dict[str, float]: ...
+def derived(config: dict[str, Any]) -> dict[str, float]:
+    """Appendix A quantities and critical frequencies by the names of
+    ``drillstring._schema.DERIVED_NAMES`` (c_h under the configuration's drag reading)."""
+
+def config_schema() -> list[dict[str, Any]]:
+    """Every key of the schema: ``section``, ``name``, ``symbol``, ``unit``, ``doc``, ``kind``
+    (``real``, ``integer``, ``bool``, ``choice``, ``gains``), ``default``, ``allowed``,
+    ``hint``, ``used_by`` and ``range`` / ``bounds`` / ``choices``."""
+
+def check_section(
+    section: str, entries: dict[str, Any], kind: str | None
+) -> dict[str, Any]:
+    """One section's values as the configuration uses them; errors name the key relative to
+    the section."""
+
+def check_table(data: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """A whole configuration in the TOML layout, checked (unknown keys, types, ranges,
+    relations); every section's values."""
+
+def check_config(config: dict[str, Any]) -> None:
+    """Checks a flat configuration, relations between sections included."""
+
+def equivalent_gains(config: dict[str, Any]) -> list[float]:
+    """K1..K5 for which Eq. 21 is the configured controller's law."""
+
+def summary_names() -> tuple[list[str], list[str], list[tuple[str, str]]]:
+    """Summary metrics: float names, count names, (name, unit) pairs."""
+
+def batch_names() -> tuple[list[str], list[str], list[str]]:
+    """Batch result columns (floats, counts) and the signals a batch series can keep."""
 
 def simulate_batch(
     base: dict[str, Any],
     overrides: dict[str, npt.ArrayLike],
     threads: int = 0,
-    formation: list[dict[str, float]] | dict[str, npt.ArrayLike] | None = None,
+    formation: dict[str, npt.ArrayLike] | None = None,
     series: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Run many summary-only cases in parallel (rayon, GIL released).
@@ -80,25 +112,20 @@ def simulate_batch(
         The flat core dict shared by all cases (may contain ``formation.*`` keys, the default
         formation of every case).
     overrides : dict[str, array_like]
-        Flat key -> float array of shape ``(n_cases,)``, the per-case value of that key.
-        Allowed keys: ``params.<any Params field>`` (e.g. ``"params.k_c"``, ``"params.f_0"``,
-        ``"params.omega_d"``, ``"params.mu"``); ``run.t_end``, ``run.dt``, ``run.r0``;
-        ``solver.rtol``, ``solver.atol``, ``solver.max_step``; ``wall.rest_threshold``;
-        ``controller.k1`` .. ``k5`` (base ``controller.kind = "lqr"``), ``controller.kp``,
-        ``controller.ki`` (``"pi"`` or ``"torque_feedback"``), ``controller.kt``
-        (``"torque_feedback"``); ``wall.k_w``, ``wall.c_w``, ``wall.v_eps`` (base
-        ``wall.model = "compliant"``). An unknown or inapplicable key raises ``ConfigError``;
-        arrays of different lengths raise ``ValueError``.
+        Dotted key -> float array of shape ``(n_cases,)``, the per-case value of that key: any
+        real or integer key of the schema (``"params.k_c"``, ``"solver.rtol"``,
+        ``"run.theta0"``, ...) or one gain ``"controller.gains[i]"``. Each case is the base with
+        its values written and validated as a single run would be: an invalid value makes that
+        case ``invalid_config`` with the single run's message. A key the base does not use
+        (``controller.kp`` with ``lqr``) or that has no effect in it (``wall.k_w`` with the
+        impact wall) raises ``ConfigError``; arrays of different lengths raise ``ValueError``.
     threads : int
         Worker threads (a thread pool built for this call). 0: rayon's default (available
         parallelism, or ``RAYON_NUM_THREADS``). Results do not depend on it (bitwise).
-    formation : None, list of dict, or dict of arrays
+    formation : None or dict of arrays
         Per-case layered formation; None: the base dict's (homogeneous unless it has
         ``formation.*`` keys).
 
-        * ``list[dict]``: the same layers for every case, top first; each dict has
-          ``"thickness"`` (required) and any of ``"k_c", "s_0", "mu", "zeta", "n_b", "c_1",
-          "c_2"``; a missing field takes the case's ``params.<field>`` (after overrides).
         * ``dict[str, array]``: keys among ``"thickness", "k_c", "s_0", "mu", "zeta", "n_b",
           "c_1", "c_2"``, each of shape ``(n_cases, n_layers)`` (or ``(n_layers,)``: the same
           for every case), all of one shape. Row i gives case i's layers: they are the leading
@@ -135,7 +162,8 @@ def simulate_batch(
         * bool: ``ok`` (ran to ``t_end``), ``stiff``;
         * ``failure_kind`` (list[str]): ``""`` when ok, else ``"invalid_config"``,
           ``"step_size_too_small"``, ``"too_many_steps"``, ``"event_accumulation"``,
-          ``"non_finite"``, ``"invalid_input"`` or ``"panic"``;
+          ``"non_finite"`` (also a non-finite summary metric), ``"interrupted"``,
+          ``"invalid_input"`` or ``"panic"``;
         * ``failure_t`` (float64): failure time, NaN when ok or not an integration failure;
         * ``failure_message`` (list[str]): ``""`` when ok;
         * with ``series``: ``"series.t"`` float64 ``(n_points,)`` (the base grid, every k-th

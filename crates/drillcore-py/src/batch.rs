@@ -102,57 +102,15 @@ pub fn config_formation(d: &Bound<'_, PyDict>) -> PyResult<Vec<LayerTemplate>> {
         .unwrap_or_default())
 }
 
-/// The `formation` argument: a list of per-layer dicts (the same layers for every case) or a
-/// dict of arrays.
+/// The `formation` argument: a dict of arrays, `(n_cases, n_layers)` or `(n_layers,)` (the
+/// same layers for every case).
 fn formation_arg(arg: &Bound<'_, PyAny>) -> PyResult<(CaseFormations, Option<usize>)> {
     let py = arg.py();
-    if let Ok(list) = arg.cast::<PyList>() {
-        let mut cols: Vec<(String, Vec<f64>)> = Vec::new();
-        for (k, layer) in list.iter().enumerate() {
-            let layer = layer.cast::<PyDict>().map_err(|_| {
-                let e = ConfigError::type_error(
-                    "formation",
-                    format!("formation[{k}] must be a dict of layer fields"),
-                    "a list of dicts",
-                );
-                config_err(py, &e)
-            })?;
-            for (name, v) in table(layer, 1)? {
-                let x = v.as_f64().ok_or_else(|| {
-                    let key = format!("formation.{name}");
-                    let e = ConfigError::type_error(
-                        &key,
-                        format!("formation[{k}].{name} must be a number"),
-                        "a real number",
-                    );
-                    config_err(py, &e)
-                })?;
-                match cols.iter_mut().find(|(n, _)| *n == name) {
-                    Some((_, c)) => c.resize(k, f64::NAN),
-                    None => cols.push((name.clone(), vec![f64::NAN; k])),
-                }
-                cols.iter_mut()
-                    .find(|(n, _)| *n == name)
-                    .expect("pushed")
-                    .1
-                    .push(x);
-            }
-        }
-        let d = PyDict::new(py);
-        for (name, mut c) in cols {
-            c.resize(list.len(), f64::NAN);
-            d.set_item(name, c)?;
-        }
-        if !d.contains("thickness")? {
-            d.set_item("thickness", vec![f64::NAN; list.len()])?;
-        }
-        return Ok(formation_columns(&d, "")?.expect("thickness given"));
-    }
     let d = arg.cast::<PyDict>().map_err(|_| {
         let e = ConfigError::type_error(
             "formation",
-            "formation must be None, a list of layer dicts or a dict of arrays".into(),
-            "None, list[dict] or dict[str, ndarray]",
+            "formation must be None or a dict of arrays".into(),
+            "None or dict[str, ndarray]",
         );
         config_err(py, &e)
     })?;
