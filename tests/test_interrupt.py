@@ -11,8 +11,8 @@ import time
 LONG_RUN = """
 import sys, time
 import drillstring as ds
-from drillstring.config import RunConfig
-cfg = ds.Config(run=RunConfig(t_end=1e6, dt=100.0))  # about a minute of work
+from drillstring.config import RunConfig, SolverConfig
+cfg = ds.Config(run=RunConfig(t_end=1e6, dt=100.0), solver=SolverConfig(max_step=1.0))
 print("started", flush=True)
 try:
     ds.simulate(cfg)

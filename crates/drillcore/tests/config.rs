@@ -114,3 +114,21 @@ fn every_summary_metric_has_its_unit() {
         .collect();
     assert_eq!(units, names);
 }
+
+#[test]
+fn budgets_are_checked_before_a_run_starts() {
+    let mut cfg = RunConfig::default();
+    cfg.set("run.t_end", &Value::Real(1.0)).unwrap();
+    cfg.set("solver.max_step", &Value::Real(1e-8)).unwrap();
+    let e = cfg.validate().unwrap_err();
+    assert_eq!(e.key, "solver.max_step");
+    assert!(e.message.contains("run.t_end"), "{e}");
+    let mut cfg = RunConfig::default();
+    cfg.set("run.dt", &Value::Real(1e-12)).unwrap();
+    let e = cfg.validate().unwrap_err();
+    assert!(e.message.contains("run.max_samples"), "{e}");
+    let e = cfg
+        .set("solver.event_samples", &Value::Int(1_000_000))
+        .unwrap_err();
+    assert_eq!(e.key, "solver.event_samples");
+}

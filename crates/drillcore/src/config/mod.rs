@@ -388,7 +388,8 @@ impl RunConfig {
     }
 
     /// Checks the relations between fields: those of each section, the initial offset
-    /// inside the clearance and the output grid within its budget.
+    /// inside the clearance, the output grid within its budget and a largest step that does
+    /// not force more than [`MAX_STEPS_AT_MAX_STEP`] steps.
     pub fn validate(&self) -> Result<(), ConfigError> {
         for section in SECTIONS {
             self.check_section(section)
@@ -427,6 +428,23 @@ impl RunConfig {
             );
             e.number = Some(r.dt);
             e.value = Some(text::repr(r.dt));
+            return Err(e);
+        }
+        let s = &self.solver;
+        let floor = r.t_end / MAX_STEPS_AT_MAX_STEP;
+        if s.max_step < floor {
+            let allowed = format!(
+                ">= run.t_end / {} = {} s",
+                text::g(MAX_STEPS_AT_MAX_STEP),
+                text::g(floor)
+            );
+            let mut e = ConfigError::out_of_range("solver.max_step", s.max_step, allowed, None);
+            e.message.push_str(&format!(
+                " (steps of at most {} s would need more than {} steps to reach run.t_end = {} s)",
+                text::g(s.max_step),
+                text::g(MAX_STEPS_AT_MAX_STEP),
+                text::g(r.t_end)
+            ));
             return Err(e);
         }
         Ok(())
@@ -536,6 +554,10 @@ impl Params {
         check_params(self).map_err(|e| ModelError::InvalidConfig(e.with_prefix("params")))
     }
 }
+
+/// Most steps a run may be forced to take by `solver.max_step` (t_end / max_step): a smaller
+/// largest step is a slip that would run for minutes.
+pub const MAX_STEPS_AT_MAX_STEP: f64 = 1e7;
 
 /// Memory of one stored output sample of a single run (states, signals, mode), bytes.
 pub const BYTES_PER_SAMPLE: f64 = 420.0;
