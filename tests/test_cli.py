@@ -71,7 +71,9 @@ def test_bad_usage_exits_2(capsys, argv):
         cli.main(argv)
     assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert "usage: drillstring" in err and "Traceback" not in err
+    line = assert_one_clean_line(err.replace("drillstring simulate:", "drillstring:")
+                                 .replace("drillstring lqr:", "drillstring:"))  # fmt: skip
+    assert line.endswith("--help)")  # the usage is one --help away
 
 
 def test_the_console_script_runs(tmp_path):
@@ -137,10 +139,12 @@ def test_missing_file_or_unknown_preset_exits_2(capsys, tmp_path, monkeypatch, a
 def test_unwritable_output_exits_2(capsys, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("")
-    code, _, err = run(capsys, "simulate", "paper", "--t-end", "0.5", "--out",
-                       str(blocker / "run.parquet"), "-q")  # fmt: skip
+    code, out, err = run(capsys, "simulate", "paper", "--t-end", "0.5", "--out",
+                         str(blocker / "run.parquet"), "-q")  # fmt: skip
     assert code == 2
-    assert "cannot write result" in assert_one_clean_line(err)
+    line = assert_one_clean_line(err)
+    assert "--out" in line and "is a file, not a directory" in line
+    assert out == ""  # refused before the run, not after it
 
 
 # --- simulate -----------------------------------------------------------------------------------

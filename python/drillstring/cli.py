@@ -6,10 +6,15 @@ Exit codes (for scripts):
 0  success
 1  unexpected internal error (a bug; ``--debug`` shows the traceback)
 2  bad usage or configuration: unknown option, missing/unreadable file, TOML syntax,
-   a value out of range or an unknown key (one line on stderr naming the field)
-3  an integration did not reach its end time (time and cause on stderr; the summary up to
-   the failure is still printed and the figures still written)
+   a value out of range or an unknown key, an output path that cannot be written, an
+   unreachable scheduler, a study directory in use or holding another study (one line on
+   stderr naming the field or argument; long values shortened)
+3  an integration did not reach its end time (time, where there is one, and cause on stderr;
+   the summary up to the failure is still printed and the figures still written)
+130 interrupted (Ctrl-C); a study is left resumable
 == =====================================================================================
+
+``docs/limits.md`` lists the limits and failure modes.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ import dataclasses
 import json
 import math
 import sys
+import tempfile
 import time
 import traceback
 from collections.abc import Sequence
@@ -27,15 +33,22 @@ from typing import Any
 
 import numpy as np
 
-from .config import Config, load, preset
-from .errors import ConfigError
+from .config import Config, preset
+from .errors import MAX_SHOWN, ConfigError, FileFormatError, StudyError, shorten
+from .tomlio import read_toml
 
-__all__ = ["main", "EXIT_OK", "EXIT_ERROR", "EXIT_USAGE", "EXIT_FAILURE"]
+__all__ = ["main", "EXIT_OK", "EXIT_ERROR", "EXIT_USAGE", "EXIT_FAILURE", "EXIT_INTERRUPTED"]
 
 EXIT_OK = 0
 EXIT_ERROR = 1
 EXIT_USAGE = 2
 EXIT_FAILURE = 3
+EXIT_INTERRUPTED = 130
+
+#: Longest error line written, characters (values in it are shortened first).
+_MAX_LINE = 400
+#: Resolution of raster figures accepted by ``--dpi``, dots per inch.
+DPI_RANGE = (10.0, 600.0)
 
 PRESETS = ("paper", "paper_open_loop", "paper_closed_loop")
 
@@ -69,6 +82,17 @@ class _Formatter(argparse.RawDescriptionHelpFormatter):
         return argparse.HelpFormatter._fill_text(self, text, width, indent)
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line (naming the argument, the value
+    shortened) pointing at ``--help``, with exit code 2."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(
+            EXIT_USAGE,
+            f"{self.prog}: error: {shorten(message, _MAX_LINE)} (see {self.prog} --help)\n",
+        )
+
+
 class _UsageError(Exception):
     """A bad command line or output path: exit code 2 with this message."""
 
@@ -83,12 +107,47 @@ def _config(arg: str) -> Config:
     path = Path(arg)
     if not path.exists():
         raise ConfigError(
-            f"no configuration file {arg!r} (CONFIG is a TOML file or one of the presets"
-            f" {', '.join(PRESETS)})"
+            f"no configuration file {shorten(arg)!r} (CONFIG is a TOML file or one of the"
+            f" presets {', '.join(PRESETS)})"
         )
+    data = read_toml(path, "configuration")  # refuses directories, FIFOs, devices, bad bytes
+    try:
+        return Config.from_dict(data)
+    except ConfigError as exc:
+        raise type(exc)(
+            f"{shorten(arg)}: {exc}", field=exc.field, value=exc.value, allowed=exc.allowed
+        ) from None
+
+
+def output_dir(path: str | Path, option: str) -> Path:
+    """Create directory ``path`` (an output argument such as ``--out``) if needed and check
+    that a file can be written in it, before any computation. Raises :class:`ConfigError`
+    naming ``option``."""
+    path = Path(path)
+    shown = shorten(str(path))
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"{option} {shown!r} is a file, not a directory", field=option)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise ConfigError(
+            f"{option} {shown!r}: cannot write there ({exc.strerror or exc})", field=option
+        ) from None
+    return path
+
+
+def output_file(path: str | Path, option: str) -> Path:
+    """Check that file ``path`` can be written (its directory is created), before any
+    computation; raises :class:`ConfigError` naming ``option``."""
+    path = Path(path)
     if path.is_dir():
-        raise ConfigError(f"{arg!r} is a directory, not a configuration file")
-    return load(path)
+        raise ConfigError(
+            f"{option} {shorten(str(path))!r} is a directory, not a file name", field=option
+        )
+    output_dir(path.parent, f"{option} (its directory)")
+    return path
 
 
 def _with_t_end(cfg: Config, t_end: float | None) -> Config:
@@ -117,9 +176,24 @@ def _positive_float(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        raise argparse.ArgumentTypeError(f"not a number: {shorten(text)!r}") from None
     if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"must be a positive number of seconds, got {shorten(text)!r}"
+        )
+    return value
+
+
+def _dpi(text: str) -> float:
+    lo, hi = DPI_RANGE
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {shorten(text)!r}") from None
+    if not lo <= value <= hi:  # NaN fails too
+        raise argparse.ArgumentTypeError(
+            f"{shorten(text)!r} is out of range: allowed {lo:g} to {hi:g} dots per inch"
+        )
     return value
 
 
@@ -186,9 +260,14 @@ def _write_figures(write, what: str, progress: _Progress) -> Any:
 
 
 def _failure_line(label: str, res) -> str:
+    """``<label>: integration failed at t = ... s (<kind>): <cause>``; a failure before the
+    first step (an initial state that is not finite, ...) has no time."""
     f = res.failure
-    message = str(f["message"]).removeprefix("integration failed: ")
-    return f"{label}: integration failed at t = {f['t']:.6g} s ({f['kind']}): {message}"
+    message = str(f.get("message", "")).removeprefix("integration failed: ")
+    t = f.get("t")
+    when = f" at t = {t:.6g} s" if isinstance(t, (int, float)) else ""
+    kind = f.get("kind", "unknown")
+    return f"{label}: integration failed{when} ({kind}): {shorten(message, 200)}"
 
 
 # --- simulate -----------------------------------------------------------------------------------
@@ -201,6 +280,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .compare import METRIC_UNITS, summary_table
 
     cfg = _with_t_end(_config(args.config), args.t_end)
+    if args.out is not None:
+        output_file(args.out, "--out")
+    if args.plot is not None:
+        output_dir(args.plot, "--plot")
     start = time.perf_counter()
     res = ds.simulate(cfg)
     elapsed = time.perf_counter() - start
@@ -439,6 +522,8 @@ def _cmd_paper(args: argparse.Namespace) -> int:
         "open loop": _with_t_end(preset("paper_open_loop"), args.t_end),
         "LQR (Table 1 gains)": _with_t_end(preset("paper_closed_loop"), args.t_end),
     }
+    if args.out is not None:
+        output_dir(args.out, "--out")
     cmp = run_configs(configs, progress)
     print(f"The paper's Table 1 case, ω_d = 11.6 rad/s, F_0 = 100 kN, {_t_end(configs)} s:")
     print("open loop = Figs. 2-6 (V_c = K_m n ω_d), LQR = Figs. 7-11 (Eq. 21, Table 1 gains)\n")
@@ -515,6 +600,16 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         raise _UsageError("compare: give CONFIG files/presets or --paper, not both")
     if not args.paper and not args.configs:
         raise _UsageError("compare: give one or more CONFIG files/presets, or --paper")
+    configs = {}
+    for arg in args.configs:
+        cfg = _with_t_end(_config(arg), args.t_end)
+        label = Path(arg).stem if arg not in PRESETS else arg
+        base, i = label, 2
+        while label in configs:
+            label, i = f"{base}#{i}", i + 1
+        configs[label] = cfg
+    if args.out is not None:
+        output_dir(args.out, "--out")
     if args.paper:
         cmp = compare_controllers(t_end=args.t_end, progress=progress)
         print(
@@ -522,14 +617,6 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             f" {args.t_end or 30:g} s, default gains\n"
         )
     else:
-        configs = {}
-        for arg in args.configs:
-            cfg = _with_t_end(_config(arg), args.t_end)
-            label = Path(arg).stem if arg not in PRESETS else arg
-            base, i = label, 2
-            while label in configs:
-                label, i = f"{base}#{i}", i + 1
-            configs[label] = cfg
         cmp = run_configs(configs, progress)
     _print_comparison(cmp.table)
     _verdicts(cmp.table)
@@ -627,9 +714,10 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     )
     figures.add_argument(
         "--dpi",
-        type=_positive_float,
+        type=_dpi,
         default=110.0,
-        help="resolution of raster figures (default 110)",
+        help=f"resolution of raster figures, {DPI_RANGE[0]:g} to {DPI_RANGE[1]:g} dots per inch"
+        " (default 110)",
     )
     t_end = argparse.ArgumentParser(add_help=False)
     t_end.add_argument(
@@ -639,7 +727,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         help="simulated time, overriding run.t_end of the configuration",
     )
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog=_PROG,
         description="Coupled axial, lateral and torsional vibrations of an actively controlled"
         " drillstring (the lumped model of 'Fully coupled vibrations of actively controlled"
@@ -768,31 +856,50 @@ def _version() -> str:
         return "unknown"
 
 
+def error_line(exc: BaseException) -> str:
+    """The message of ``exc`` as one line of at most about ``_MAX_LINE`` characters, its
+    offending value (``exc.value``, when it has one) shortened to ``MAX_SHOWN``."""
+    text = str(exc)
+    value = getattr(exc, "value", None)
+    if value is not None and len(text) > MAX_SHOWN:
+        try:
+            shown = repr(value)
+        except (RecursionError, ValueError):  # a value nested too deep, an int too long
+            shown = ""
+        if len(shown) > MAX_SHOWN:
+            text = text.replace(shown, shorten(shown))
+    return shorten(text, _MAX_LINE)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``drillstring`` console script; returns the exit code."""
     parser = build_parser(argv)
     args = parser.parse_args(argv)  # exits 2 on bad usage, 0 on --help
+    debug = getattr(args, "debug", False)
     try:
         return args.func(args)
-    except ConfigError as exc:
-        print(f"{_PROG}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except _UsageError as exc:
-        print(f"{_PROG}: error: {exc}", file=sys.stderr)
+    except (ConfigError, _UsageError, StudyError, FileFormatError) as exc:
+        print(f"{_PROG}: error: {error_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print(f"{_PROG}: interrupted", file=sys.stderr)
-        return 130
+        print(
+            f"{_PROG}: interrupted{getattr(args, 'interrupted_note', '')}",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
     except BrokenPipeError:  # e.g. `drillstring info paper | head`
         sys.stderr.close()
         return EXIT_OK
-    except Exception as exc:  # the last line of defence for scripts
-        if getattr(args, "debug", False):
+    except (SystemExit, GeneratorExit):
+        raise
+    except BaseException as exc:  # noqa: B036 -- the last line of defence for scripts, which
+        # also catches a Rust panic (pyo3_runtime.PanicException is a BaseException)
+        if debug:
             traceback.print_exc()
+        hint = "" if debug else " (rerun with --debug for the traceback)"
         first = str(exc).splitlines()[0] if str(exc) else ""
         print(
-            f"{_PROG}: internal error: {type(exc).__name__}: {first}"
-            f"{'' if getattr(args, 'debug', False) else ' (rerun with --debug for the traceback)'}",
+            f"{_PROG}: internal error: {type(exc).__name__}: {shorten(first, _MAX_LINE)}{hint}",
             file=sys.stderr,
         )
         return EXIT_ERROR

@@ -6,7 +6,19 @@ expect, so ``except ValueError`` keeps working for code that does not know this 
 
 from __future__ import annotations
 
-__all__ = ["ConfigError", "ConfigTypeError", "IntegrationError"]
+from pathlib import Path
+
+__all__ = [
+    "ConfigError",
+    "ConfigTypeError",
+    "FileFormatError",
+    "IntegrationError",
+    "StudyError",
+    "shorten",
+]
+
+#: Longest value shown in an error message, characters (longer ones are cut in the middle).
+MAX_SHOWN = 80
 
 
 class ConfigError(ValueError):
@@ -74,3 +86,37 @@ class IntegrationError(RuntimeError):
         super().__init__(message)
         self.t = t
         self.kind = kind
+
+
+class StudyError(RuntimeError):
+    """A study cannot run or be loaded: the output directory holds another study or is in use
+    by another run, or cases are missing or duplicated."""
+
+
+class FileFormatError(ValueError):
+    """A file is not what it should be: not a drillstring result, or its contents do not
+    decode (tampered or truncated metadata, missing keys, wrong types).
+
+    Parameters
+    ----------
+    message : str
+        The sentence shown to the user, naming the file and what is wrong.
+    path : path, optional
+        The file.
+    """
+
+    def __init__(self, message: str, *, path: str | Path | None = None) -> None:
+        super().__init__(message)
+        self.path = path
+
+
+def shorten(text: str, limit: int = MAX_SHOWN) -> str:
+    """``text`` on one line, at most about ``limit`` characters: a longer text keeps its start
+    and end around ``...(N characters)...``, so a 1 MB value is never echoed whole."""
+    text = text.replace("\r", "\\r").replace("\n", "\\n")
+    if len(text) <= limit:
+        return text
+    head = max(limit * 2 // 3, 1)
+    tail = max(limit - head - 5, 0)
+    cut = len(text) - head - tail
+    return f"{text[:head]}...({cut} characters)...{text[len(text) - tail:] if tail else ''}"

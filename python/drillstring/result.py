@@ -18,7 +18,9 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .config import Config, loads
+from .config import Config
+from .errors import ConfigError, FileFormatError, shorten
+from .tomlio import parse_toml, regular_file_fd
 
 __all__ = ["STATE_NAMES", "UNITS", "Result"]
 
@@ -222,16 +224,58 @@ class Result:
 
     @classmethod
     def load(cls, path: str | Path) -> Result:
-        """Reads a file written by :meth:`save`."""
-        table = pq.read_table(str(path))
-        meta = json.loads(table.schema.metadata[_META_KEY])
+        """Reads a file written by :meth:`save`.
+
+        Raises :class:`~drillstring.errors.FileFormatError` naming the file and what is wrong
+        if it is not such a file: not Parquet, not a drillstring result, or metadata that do
+        not decode or lack a key (a tampered or foreign file); ``OSError`` if it cannot be
+        read at all.
+        """
+        name = shorten(str(path))
+
+        def bad(what: str) -> FileFormatError:
+            return FileFormatError(f"{name} is not a drillstring result: {what}", path=path)
+
+        try:
+            fd = regular_file_fd(path, "result")
+        except ConfigError as exc:
+            raise FileFormatError(str(exc), path=path) from None
+        try:
+            with open(fd, "rb") as fh:
+                table = pq.read_table(fh)
+        except (OSError, pa.ArrowException, ValueError) as exc:
+            raise bad(f"not a readable Parquet file ({shorten(str(exc))})") from None
+        raw = (table.schema.metadata or {}).get(_META_KEY)
+        if raw is None:
+            raise bad("no drillstring metadata")
+        try:
+            meta = json.loads(raw)
+        except (ValueError, RecursionError) as exc:  # UnicodeDecodeError is a ValueError
+            raise bad(f"its metadata do not decode ({type(exc).__name__})") from None
+        _check_meta(meta, bad)
+        columns = ("t", *STATE_NAMES)
+        missing = [c for c in columns if c not in table.column_names]
+        if missing:
+            raise bad(f"missing columns {shorten(str(missing))}")
+        for column in table.schema:
+            if not pa.types.is_floating(column.type) and not pa.types.is_integer(column.type):
+                raise bad(f"column {shorten(column.name)!r} is {column.type}, not numbers")
+        try:
+            config = Config.from_dict(parse_toml(meta["config"]))
+        except ConfigError as exc:
+            raise bad(f"its configuration is invalid ({shorten(str(exc), 200)})") from None
+        try:
+            events = pd.DataFrame(
+                {k: _from_json(k, meta["events"][k]) for k in _EVENT_COLUMNS}
+            )
+        except (ValueError, TypeError) as exc:
+            raise bad(f"its event log does not decode ({shorten(str(exc))})") from None
         df = table.to_pandas()
-        events = pd.DataFrame({k: _from_json(k, meta["events"][k]) for k in _EVENT_COLUMNS})
         signals = {k: df[k].to_numpy() for k in df.columns if k != "t" and k not in STATE_NAMES}
         return cls(
-            config=loads(meta["config"]),
-            t=df["t"].to_numpy(),
-            states=df[list(STATE_NAMES)].to_numpy(),
+            config=config,
+            t=df["t"].to_numpy(dtype=float),
+            states=df[list(STATE_NAMES)].to_numpy(dtype=float),
             signals=signals,
             events=events,
             stats=meta["stats"],
@@ -245,6 +289,38 @@ class Result:
             f"<Result {self.config.controller.kind}, {len(self.t)} samples to "
             f"t = {self.t[-1] if len(self.t) else 0:g} s, {len(self.events)} events, {status}>"
         )
+
+
+def _check_meta(meta: Any, bad: Callable[[str], Exception]) -> None:
+    """Raise ``bad(reason)`` unless ``meta`` has the layout :meth:`Result.save` writes."""
+    if not isinstance(meta, dict):
+        raise bad(f"its metadata are a {type(meta).__name__}, not a table")
+    for key in ("config", "events", "stats", "summary", "failure"):
+        if key not in meta:
+            raise bad(f"its metadata lack {key!r}")
+    if not isinstance(meta["config"], str):
+        raise bad("its configuration is not TOML text")
+    events = meta["events"]
+    if not isinstance(events, dict) or any(
+        not isinstance(events.get(k), list) for k in _EVENT_COLUMNS
+    ):
+        raise bad(f"its event log lacks one of the columns {', '.join(_EVENT_COLUMNS)}")
+    if len({len(events[k]) for k in _EVENT_COLUMNS}) > 1:
+        raise bad("its event columns differ in length")
+    for key in ("stats", "summary"):
+        table = meta[key]
+        if not isinstance(table, dict) or any(
+            v is not None and not isinstance(v, (int, float, bool)) for v in table.values()
+        ):
+            raise bad(f"its {key} is not a table of numbers")
+    failure = meta["failure"]
+    if failure is not None and (
+        not isinstance(failure, dict)
+        or not isinstance(failure.get("message"), str)
+        or not isinstance(failure.get("kind"), str)
+        or not (failure.get("t") is None or isinstance(failure.get("t"), (int, float)))
+    ):
+        raise bad("its failure is not a table of kind, t and message")
 
 
 def _jsonable(values: list[Any]) -> list[Any]:

@@ -31,19 +31,24 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .config import CONTROLLER_KINDS, Config, ControllerConfig, read_toml
-from .errors import ConfigError
+from .config import CONTROLLER_KINDS, Config, ControllerConfig
+from .config import _check_int as _int
+from .errors import ConfigError, ConfigTypeError, StudyError, shorten
 from .formation import Distribution, RandomLayers
 from .study import (
     Study,
-    StudyError,
     StudyReport,
     add_run_arguments,
     base_config,
+    check_out_dir,
     dask_client,
+    interrupted,
     load_study,
+    random_layers,
+    real_list,
     run_study,
 )
+from .tomlio import read_toml
 
 __all__ = [
     "INDICATORS",
@@ -119,21 +124,49 @@ class SafeMap:
     chunk_size: int = 256
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "omega_d", tuple(float(v) for v in self.omega_d))
-        object.__setattr__(self, "f_0", tuple(float(v) for v in self.f_0))
-        controllers = tuple(self.controllers)
+        object.__setattr__(self, "omega_d", real_list("map.omega_d", self.omega_d))
+        object.__setattr__(self, "f_0", real_list("map.f_0", self.f_0))
+        for name in ("cases_per_point", "chunk_size"):
+            object.__setattr__(self, name, _int(f"map.{name}", getattr(self, name), 1))
+        object.__setattr__(self, "seed", _int("map.seed", self.seed, 0))
+        controllers = self.controllers
+        allowed = f"a non-empty list of distinct kinds among {CONTROLLER_KINDS}"
+        if (
+            isinstance(controllers, (str, bytes))
+            or not isinstance(controllers, (list, tuple))
+            or not controllers
+            or any(not isinstance(k, str) for k in controllers)
+            or len(set(controllers)) != len(controllers)
+        ):
+            raise ConfigTypeError(
+                f"map.controllers must be {allowed}, got {shorten(repr(controllers))}",
+                field="map.controllers",
+                value=controllers,
+                allowed=allowed,
+            )
         for kind in controllers:
             if kind not in CONTROLLER_KINDS:
                 raise ConfigError(
-                    f"map.controllers: {kind!r} is not a controller kind; allowed"
+                    f"map.controllers: {shorten(repr(kind))} is not a controller kind; allowed"
                     f" {CONTROLLER_KINDS}",
                     field="map.controllers",
                     value=kind,
-                    allowed=f"kinds among {CONTROLLER_KINDS}",
+                    allowed=allowed,
                 )
-        object.__setattr__(self, "controllers", controllers)
-        for kind in controllers:  # validate every study now, not half way through the run
-            self.study(kind)
+        object.__setattr__(self, "controllers", tuple(controllers))
+        for kind in self.controllers:  # validate every study now, not half way through the run
+            try:
+                self.study(kind)
+            except ConfigError as exc:
+                field = exc.field or ""
+                if field.startswith("study."):  # the map's names for the study's settings
+                    exc = type(exc)(
+                        str(exc).replace("study.", "map.", 1),
+                        field="map." + field.removeprefix("study."),
+                        value=exc.value,
+                        allowed=exc.allowed,
+                    )
+                raise exc from None
 
     def study(self, controller: str) -> Study:
         """The sweep of one controller as a study."""
@@ -155,15 +188,29 @@ class SafeMap:
         ``seed``, optional ``controllers``, ``chunk_size``), ``[base]``, ``[distributions]``,
         ``[layers]`` as in a study file."""
         allowed = ("map", "base", "distributions", "layers")
+        if not isinstance(data, Mapping):
+            raise ConfigTypeError("a map specification must be a table", value=data)
         for key in data:
             if key not in allowed:
-                raise ConfigError(f"unknown key {key!r}; allowed: {', '.join(allowed)}", field=key)
-        head = dict(data.get("map", {}))
+                raise ConfigError(
+                    f"unknown key {shorten(repr(key))}; allowed: {', '.join(allowed)}", field=key
+                )
         keys = ("omega_d", "f_0", "cases_per_point", "seed", "controllers", "chunk_size")
+        tables = {name: data.get(name, {}) for name in ("map", "distributions")}
+        for name, table in tables.items():
+            if not isinstance(table, Mapping):
+                raise ConfigTypeError(
+                    f"[{name}] must be a table, got {type(table).__name__}",
+                    field=name,
+                    value=table,
+                    allowed="a table",
+                )
+        head = dict(tables["map"])
         for key in head:
             if key not in keys:
                 raise ConfigError(
-                    f"unknown key 'map.{key}'; allowed: {', '.join(keys)}", field=f"map.{key}"
+                    f"unknown key 'map.{shorten(str(key))}'; allowed: {', '.join(keys)}",
+                    field=f"map.{key}",
                 )
         for key in ("omega_d", "f_0", "cases_per_point", "seed"):
             if key not in head:
@@ -171,8 +218,8 @@ class SafeMap:
         layers = data.get("layers")
         return cls(
             base=base_config(data.get("base", {}), root),
-            distributions=dict(data.get("distributions", {})),
-            layers=None if layers is None else RandomLayers.from_dict(layers),
+            distributions=dict(tables["distributions"]),
+            layers=None if layers is None else random_layers(layers),
             **head,
         )
 
@@ -349,6 +396,27 @@ def add_map_arguments(parser: Any) -> None:
     add_run_arguments(parser)
 
 
+def check_figure_path(path: Path) -> None:
+    """Refuse a figure file whose format matplotlib cannot write or whose directory cannot be
+    written, before any computation (:class:`ConfigError` naming ``--figure``)."""
+    from matplotlib.figure import Figure
+
+    from .cli import output_file
+
+    formats = Figure().canvas.get_supported_filetypes()
+    suffix = path.suffix.lower().lstrip(".")
+    if suffix not in formats:
+        raise ConfigError(
+            f"--figure {shorten(str(path))!r}: unsupported figure format"
+            f" {shorten(suffix or '(none)')!r}; allowed a file name ending in"
+            f" {', '.join('.' + f for f in sorted(formats))}",
+            field="--figure",
+            value=str(path),
+            allowed=", ".join(sorted(formats)),
+        )
+    output_file(path, "--figure")
+
+
 def map_main(args: Any) -> int:
     """``drillstring map CONFIG``: run (or resume) every controller's sweep, write the
     probabilities table and the heat maps. Exit code 0, or 2 if the output directory holds
@@ -358,16 +426,19 @@ def map_main(args: Any) -> int:
     spec = load_map_spec(args.config)
     out = Path(args.out) if args.out else Path(Path(args.config).stem)
     quiet = getattr(args, "quiet", False)
+    figure = Path(args.figure) if args.figure else out / "safe_map.png"
+    check_figure_path(figure)  # before the computation, not after it
+    check_out_dir(out)
     try:
         with dask_client(args.scheduler) as client:
             run_map(spec, out, threads=args.threads, client=client, progress=not quiet)
     except StudyError as exc:
-        print(f"drillstring: error: {exc}", file=sys.stderr)
+        print(f"drillstring: error: {shorten(str(exc), 400)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        return interrupted(out, sum(spec.study(k).n_chunks for k in spec.controllers))
     probs = load_map(out, spec.controllers)
     probs.to_csv(out / "probabilities.csv", index=False)
-    figure = Path(args.figure) if args.figure else out / "safe_map.png"
-    figure.parent.mkdir(parents=True, exist_ok=True)
     plot_map(probs, figure)
     at = probs[(probs["omega_d"] == PAPER_POINT[0]) & (probs["f_0"] == PAPER_POINT[1])]
     for row in at.itertuples():

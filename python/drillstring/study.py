@@ -19,9 +19,14 @@ Cases and draws
 Output directory
     ``study.toml`` (the resolved specification, written first) and one
     ``chunk-NNNNNN.parquet`` per chunk of ``chunk_size`` cases. A chunk is written to a
-    temporary name and renamed when complete, with page checksums; on a rerun a chunk is
-    skipped only if it is valid Parquet carrying this study's fingerprint and exactly its cases,
-    otherwise it is recomputed. A directory holding a different study is refused.
+    temporary name (``.chunk-NNNNNN.parquet.<pid>-<token>.tmp``) and renamed when complete,
+    with page checksums; on a rerun a chunk is skipped only if it decodes completely with this
+    study's fingerprint, the running package version, exactly the expected schema (column
+    names, types, order) and exactly its cases and inputs; otherwise it is recomputed (said on
+    stderr). A directory holding a different study is refused, and so is a directory another
+    run is writing (an exclusive lock, :mod:`drillstring.dirlock`). These are integrity checks
+    against accidents (a crash, a truncated copy, a flipped bit, another version), not
+    authentication: a deliberately forged chunk passes them (``docs/limits.md``).
 
 Columns (one row per case)
     ``case``, ``point``, ``replicate``; the inputs (sweep keys and drawn keys, named as the
@@ -54,6 +59,7 @@ import itertools
 import json
 import math
 import os
+import re
 import sys
 import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -67,11 +73,13 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from .config import Config, preset, read_toml
+from .config import Config, preset
 from .config import _check_int as _int
-from .errors import ConfigError, ConfigTypeError
+from .dirlock import exclusive, pid_alive
+from .errors import ConfigError, ConfigTypeError, StudyError, shorten
 from .formation import Distribution, RandomLayers, distribution_from_dict
 from .streams import case_draws
+from .tomlio import read_toml
 
 __all__ = [
     "COUNT_METRICS",
@@ -129,11 +137,26 @@ _SERIES_T_KEY = b"drillstring.series_t"
 _SPEC_FILE = "study.toml"
 _CHUNK_GLOB = "chunk-*.parquet"
 _META_KEY = b"drillstring.study"
+_VERSION_KEY = b"drillstring.version"
+#: Temporary files of this module: ``.<final name>.<pid>-<token>.tmp``.
+_TMP_NAME = re.compile(r"^\.(?:chunk-\d{6}\.parquet|study\.toml)\.(\d+)-[0-9a-f]{8}\.tmp$")
+#: Most cases in a study, chunk size and values per sweep axis accepted.
+MAX_CASES = 10**9
+MAX_CHUNK_SIZE = 10**6
+MAX_SWEEP_VALUES = 10**4
+#: Most memory the decimated series of one chunk may take, bytes.
+MAX_SERIES_BYTES = 2 * 2**30
+#: Most threads accepted per batch call (``threads``, ``--threads``).
+MAX_THREADS = 1024
+#: Seconds to wait for a Dask scheduler before giving up (``--scheduler``).
+SCHEDULER_TIMEOUT = 10.0
 
 
-class StudyError(RuntimeError):
-    """A study cannot run or be loaded: the output directory holds another study, or cases are
-    missing or duplicated."""
+def package_version() -> str:
+    """The version of the installed package (recorded in every chunk)."""
+    from . import _drillcore
+
+    return str(_drillcore.__version__)
 
 
 # --- specification --------------------------------------------------------------------------
@@ -191,12 +214,23 @@ class Study:
             raise ConfigTypeError(
                 f"base must be a Config, got {type(self.base).__name__}", field="base"
             )
-        for name in ("n_cases", "chunk_size"):
-            object.__setattr__(self, name, _int(f"study.{name}", getattr(self, name), 1))
-        object.__setattr__(self, "seed", _int("study.seed", self.seed, 0))
+        for name, lo, hi in (
+            ("n_cases", 1, MAX_CASES),
+            ("chunk_size", 1, MAX_CHUNK_SIZE),
+            ("seed", 0, 2**63 - 1),  # a TOML integer: study.toml must read back
+        ):
+            value = _bounded_int(f"study.{name}", getattr(self, name), lo, hi)
+            object.__setattr__(self, name, value)
+        for name in ("distributions", "sweep"):
+            if not isinstance(getattr(self, name), Mapping):
+                raise _not_a_table(name, getattr(self, name))
         core = self.base.to_core_dict()
 
-        def numeric(where: str, key: str) -> str:
+        def numeric(where: str, key: object) -> str:
+            if not isinstance(key, str):
+                raise ConfigTypeError(
+                    f"{where}: key {shorten(repr(key))} must be a string", field=where, value=key
+                )
             flat = _flat_key(key)
             if not isinstance(core.get(flat), float):
                 numeric_keys = [k for k, v in core.items() if isinstance(v, float)]
@@ -218,15 +252,7 @@ class Study:
             flat = numeric("sweep", key)
             if flat in dists:
                 raise ConfigError(f"{flat} is both swept and random", field=f"sweep.{key}")
-            arr = np.asarray(values, dtype=float)
-            if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
-                raise ConfigError(
-                    f"sweep.{key} must be a non-empty list of finite numbers, got {values!r}",
-                    field=f"sweep.{key}",
-                    value=values,
-                    allowed="a non-empty list of finite numbers",
-                )
-            sweep[flat] = tuple(float(v) for v in arr)
+            sweep[flat] = real_list(f"sweep.{key}", values)
         if self.layers is not None:
             if not isinstance(self.layers, RandomLayers):
                 raise ConfigTypeError("layers must be a RandomLayers", field="layers")
@@ -241,6 +267,7 @@ class Study:
         object.__setattr__(self, "sweep", sweep)
         if self.series is not None:
             object.__setattr__(self, "series", _check_series(self.series, (*dists, *sweep)))
+            self._check_series_memory()
         if self.n_cases % self.n_points:
             raise ConfigError(
                 f"study.n_cases = {self.n_cases} is not a multiple of the {self.n_points} sweep"
@@ -248,6 +275,23 @@ class Study:
                 field="study.n_cases",
                 value=self.n_cases,
                 allowed=f"a multiple of {self.n_points}",
+            )
+
+    def _check_series_memory(self) -> None:
+        """The decimated series of one chunk must fit :data:`MAX_SERIES_BYTES`."""
+        assert self.series is not None
+        run = self.base.run
+        n_t = math.floor(run.t_end / run.dt / self.series["every"]) + 1
+        need = 8.0 * n_t * len(self.series["signals"]) * self.chunk_size
+        if need > MAX_SERIES_BYTES:
+            raise ConfigError(
+                f"series: {len(self.series['signals'])} signals x {n_t} samples x"
+                f" {self.chunk_size} cases per chunk need {need / 2**30:.3g} GiB per chunk, more"
+                f" than {MAX_SERIES_BYTES / 2**30:g} GiB: raise series.every or lower"
+                " study.chunk_size",
+                field="series.every",
+                value=self.series["every"],
+                allowed=f"at most {MAX_SERIES_BYTES / 2**30:g} GiB of series per chunk",
             )
 
     # --- derived sizes --------------------------------------------------------------------
@@ -264,6 +308,15 @@ class Study:
     @property
     def n_chunks(self) -> int:
         return -(-self.n_cases // self.chunk_size)
+
+    def input_columns(self) -> list[str]:
+        """Names of the input columns of the chunk files after ``case``, ``point``,
+        ``replicate``, in order (those of :meth:`inputs`)."""
+        names = [*self.sweep, *self.distributions]
+        if self.layers is not None:
+            for name in ("thickness", *self.layers.properties):
+                names += [_layer_column(name, j) for j in range(self.layers.n_layers)]
+        return names
 
     def chunk_range(self, chunk: int) -> range:
         """The case indices of chunk ``chunk``."""
@@ -333,8 +386,13 @@ class Study:
         _reject(data, ("study", "base", "distributions", "layers", "sweep", "series"), "")
         head = data.get("study", {})
         _reject(head, ("n_cases", "cases_per_point", "seed", "chunk_size"), "study")
-        sweep = dict(data.get("sweep", {}))
-        n_points = math.prod(len(v) for v in sweep.values() if isinstance(v, list))
+        sweep = data.get("sweep", {})
+        distributions = data.get("distributions", {})
+        for name, table in (("sweep", sweep), ("distributions", distributions)):
+            if not isinstance(table, Mapping):
+                raise _not_a_table(name, table)
+        sweep = {k: real_list(f"sweep.{k}", v) for k, v in sweep.items()}
+        n_points = math.prod(len(v) for v in sweep.values())
         if "n_cases" in head:
             n_cases = head["n_cases"]
             if "cases_per_point" in head:
@@ -354,8 +412,8 @@ class Study:
             n_cases=n_cases,
             seed=head["seed"],
             chunk_size=head.get("chunk_size", 1000),
-            distributions=dict(data.get("distributions", {})),
-            layers=None if layers is None else RandomLayers.from_dict(layers),
+            distributions=dict(distributions),
+            layers=None if layers is None else random_layers(layers),
             series=data.get("series"),
             sweep=sweep,
         )
@@ -371,17 +429,27 @@ def base_config(table: Mapping[str, Any], root: Path | None = None) -> Config:
     ``root``), then any configuration sections (``[base.run]``, ...) merged over it; with
     neither, the sections alone (missing keys take their defaults)."""
     if not isinstance(table, Mapping):
-        raise ConfigTypeError("[base] must be a table", field="base")
+        raise _not_a_table("base", table)
     table = dict(table)
     name, path = table.pop("preset", None), table.pop("file", None)
     if name is not None and path is not None:
         raise ConfigError("give base.preset or base.file, not both", field="base.file")
     if name is not None:
-        start = preset(name).to_dict()
+        try:
+            start = preset(name).to_dict()
+        except ConfigError as exc:
+            raise exc.with_prefix("base") from None
     elif path is not None:
-        from .config import load
-
-        start = load((root or Path.cwd()) / path).to_dict()
+        if not isinstance(path, str):
+            raise ConfigTypeError(
+                f"base.file must be a file name (a string), got {type(path).__name__}",
+                field="base.file",
+                value=path,
+            )
+        try:
+            start = Config.from_dict(read_toml((root or Path.cwd()) / path, "base.file")).to_dict()
+        except ConfigError as exc:
+            raise exc.with_prefix("base") from None
     else:
         start = {}
     for section, values in table.items():
@@ -404,9 +472,81 @@ def load_study_spec(path: str | Path) -> Study:
     return Study.from_dict(read_toml(path, "study"), root=path.parent)
 
 
+def _not_a_table(where: str, value: object) -> ConfigTypeError:
+    return ConfigTypeError(
+        f"{where} must be a table, got {type(value).__name__} {shorten(_safe_repr(value))}",
+        field=where,
+        value=value,
+        allowed="a table",
+    )
+
+
+def _safe_repr(value: object) -> str:
+    try:
+        return repr(value)
+    except (RecursionError, ValueError):  # nested too deep; an int too long to print
+        return f"<{type(value).__name__}>"
+
+
+def _bounded_int(name: str, value: object, lo: int, hi: int) -> int:
+    """An integer setting in ``[lo, hi]``; errors name ``name``."""
+    value = _int(name, value, lo)
+    if value > hi:
+        raise ConfigError(
+            f"{name} = {shorten(str(value))} is out of range: allowed an integer in [{lo}, {hi}]",
+            field=name,
+            value=value,
+            allowed=f"an integer in [{lo}, {hi}]",
+        )
+    return value
+
+
+def real_list(name: str, values: object) -> tuple[float, ...]:
+    """A non-empty list of finite real numbers (sweep axes, map axes) as a tuple of floats;
+    anything else is a :class:`ConfigError` naming ``name``."""
+    allowed = "a non-empty list of finite numbers"
+    ok = isinstance(values, (list, tuple, np.ndarray)) and 0 < len(values) <= MAX_SWEEP_VALUES
+    out: list[float] = []
+    if ok:
+        for v in values:
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.number)):
+                ok = False
+                break
+            try:
+                f = float(v)
+            except (OverflowError, TypeError):
+                ok = False
+                break
+            if not math.isfinite(f):
+                ok = False
+                break
+            out.append(f)
+    if not ok:
+        raise ConfigError(
+            f"{name} must be {allowed} (at most {MAX_SWEEP_VALUES}), got"
+            f" {shorten(_safe_repr(values))}",
+            field=name,
+            value=values,
+            allowed=allowed,
+        )
+    return tuple(out)
+
+
+def random_layers(table: object) -> RandomLayers:
+    """The ``[layers]`` table as :class:`RandomLayers` (shapes checked: errors name the key)."""
+    if isinstance(table, RandomLayers):
+        return table
+    if not isinstance(table, Mapping):
+        raise _not_a_table("layers", table)
+    properties = table.get("properties", {})
+    if not isinstance(properties, Mapping):
+        raise _not_a_table("layers.properties", properties)
+    return RandomLayers.from_dict(table)
+
+
 def _reject(table: object, allowed: Sequence[str], where: str) -> None:
     if not isinstance(table, Mapping):
-        raise ConfigTypeError(f"[{where}] must be a table", field=where)
+        raise _not_a_table(where or "the specification", table)
     for key in table:
         if key not in allowed:
             name = f"{where}.{key}" if where else key
@@ -531,18 +671,42 @@ def _to_table(
     arrays["failure_t"] = pa.array(np.asarray(outputs["failure_t"], dtype=float))
     message = [m or None for m in outputs["failure_message"]]
     arrays["failure_message"] = pa.array(message, type=pa.string())
-    meta = {_META_KEY: study.fingerprint().encode()}
+    meta = {_META_KEY: study.fingerprint().encode(), _VERSION_KEY: package_version().encode()}
+    n_t = 0
     if study.series is not None:
         t = np.asarray(outputs["series.t"], dtype=float)
+        n_t = t.size
         meta[_SERIES_T_KEY] = json.dumps(t.tolist()).encode()
         for name in study.series["signals"]:
             values = np.ascontiguousarray(outputs[f"series.{name}"], dtype=float)
             flat = pa.array(values.reshape(-1), type=pa.float64())
-            arrays[f"series.{name}"] = pa.FixedSizeListArray.from_arrays(flat, t.size)
-    return pa.table(arrays).replace_schema_metadata(meta)
+            arrays[f"series.{name}"] = pa.FixedSizeListArray.from_arrays(flat, n_t)
+    schema = chunk_schema(study, n_t)
+    return pa.table(arrays, schema=schema).replace_schema_metadata(meta)
 
 
 _INDEX = ("case", "point", "replicate")
+
+
+def chunk_schema(study: Study, n_t: int = 0) -> pa.Schema:
+    """The columns of a chunk file of ``study``, in order, with their types (the series as
+    fixed-size lists of ``n_t`` samples); see the module docstring."""
+    fields = [pa.field(n, pa.int64()) for n in _INDEX]
+    fields += [pa.field(n, pa.float64()) for n in study.input_columns()]
+    fields += [pa.field(n, pa.float64()) for n in FLOAT_METRICS + _FLOAT_EXTRAS]
+    fields += [pa.field(n, pa.int64()) for n in COUNT_METRICS + _COUNT_EXTRAS + _SOLVER_COUNTS]
+    fields += [
+        pa.field("stiff", pa.bool_()),
+        pa.field("ok", pa.bool_()),
+        pa.field("failure_kind", pa.string()),
+        pa.field("failure_t", pa.float64()),
+        pa.field("failure_message", pa.string()),
+    ]
+    if study.series is not None:
+        fields += [
+            pa.field(f"series.{n}", pa.list_(pa.float64(), n_t)) for n in study.series["signals"]
+        ]
+    return pa.schema(fields)
 
 
 # --- running --------------------------------------------------------------------------------
@@ -575,31 +739,82 @@ def chunk_path(out_dir: Path, chunk: int) -> Path:
     return out_dir / f"chunk-{chunk:06d}.parquet"
 
 
-def _read_chunk(path: Path, study: Study, chunk: int, fingerprint: str) -> pa.Table | None:
-    """The table in chunk file ``path`` if it is valid Parquet of this study holding exactly
-    the chunk's cases (page checksums verified), else None."""
+class InvalidChunk(Exception):
+    """A chunk file is not a valid chunk of the study; the message says why."""
+
+
+def _read_chunk(path: Path, study: Study, chunk: int, fingerprint: str) -> pa.Table:
+    """The table in chunk file ``path``, decoded completely (page checksums verified) and
+    checked by :func:`check_chunk`; raises :class:`InvalidChunk` saying why it is not
+    acceptable (FileNotFoundError if there is no file)."""
     if not path.exists():
-        return None
+        raise FileNotFoundError(path)
     try:
+        if not path.is_file():
+            raise InvalidChunk("not a regular file")
         table = pq.read_table(path, page_checksum_verification=True)
-        meta = table.schema.metadata or {}
-        if meta.get(_META_KEY) != fingerprint.encode():
-            return None
-        cases = table.column("case").to_numpy()
-        expected = study.chunk_range(chunk)
-        if not np.array_equal(cases, np.arange(expected.start, expected.stop)):
-            return None
+        check_chunk(table, study, chunk, fingerprint)
         return table
-    except (OSError, pa.ArrowException, KeyError, ValueError):
-        return None
+    except InvalidChunk:
+        raise
+    except (OSError, pa.ArrowException, ValueError, TypeError, KeyError, IndexError) as exc:
+        # A truncated or corrupted file, a name that is not UTF-8, ...
+        raise InvalidChunk(f"does not decode ({type(exc).__name__}: {shorten(str(exc))})") from None
+
+
+def check_chunk(table: pa.Table, study: Study, chunk: int, fingerprint: str) -> None:
+    """Raise :class:`InvalidChunk` unless ``table`` is chunk ``chunk`` of ``study``: this
+    study's fingerprint and the running package version in its metadata, exactly the schema
+    of :func:`chunk_schema`, exactly the chunk's cases and the inputs they draw."""
+    meta = table.schema.metadata or {}
+    if meta.get(_META_KEY) != fingerprint.encode():
+        raise InvalidChunk("it belongs to another study (fingerprint)")
+    version = meta.get(_VERSION_KEY)
+    if version != package_version().encode():
+        written = "an unknown version" if version is None else shorten(repr(version)[2:-1])
+        raise InvalidChunk(f"written by drillstring {written}, this is {package_version()}")
+    n_t = 0
+    if study.series is not None:
+        try:
+            t = json.loads(meta[_SERIES_T_KEY])
+            n_t = len(t)
+            np.asarray(t, dtype=float)
+        except (KeyError, TypeError, ValueError, RecursionError):
+            raise InvalidChunk("its series time grid does not decode") from None
+    expected = chunk_schema(study, n_t)
+    if not table.schema.equals(expected, check_metadata=False):
+        have, want = table.schema.names, expected.names
+        missing = [n for n in want if n not in have]
+        extra = [n for n in have if n not in want]
+        what = (
+            f"missing columns {shorten(str(missing))}" if missing
+            else f"unexpected columns {shorten(str(extra))}" if extra
+            else "columns of another type or order"
+        )  # fmt: skip
+        raise InvalidChunk(f"its schema differs: {what}")
+    cases = study.chunk_range(chunk)
+    if table.num_rows != len(cases):
+        raise InvalidChunk(f"{table.num_rows} rows instead of {len(cases)}")
+    inputs = study.inputs(cases)
+    for name, values in inputs.items():
+        column = table.column(name)
+        if column.null_count or not np.array_equal(column.to_numpy(), values):
+            raise InvalidChunk(f"its column {name!r} is not this chunk's")
+    if table.column("ok").null_count:
+        raise InvalidChunk("its column 'ok' has nulls")
 
 
 def _n_failed(table: pa.Table) -> int:
     return table.num_rows - pc.sum(table.column("ok")).as_py()
 
 
+def _tmp_path(path: Path) -> Path:
+    """A temporary name next to ``path``, unique to this process and call (:data:`_TMP_NAME`)."""
+    return path.with_name(f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp")
+
+
 def _write_atomic(table: pa.Table, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp")
+    tmp = _tmp_path(path)
     try:
         pq.write_table(table, tmp, write_page_checksum=True)
         with open(tmp, "rb") as fh:
@@ -615,31 +830,48 @@ def _write_atomic(table: pa.Table, path: Path) -> None:
         os.close(dir_fd)
 
 
+def _remove_stale_temporaries(out_dir: Path) -> None:
+    """Remove the temporary files a crashed run of this module left (named by
+    :data:`_TMP_NAME` with the id of a process that no longer exists); any other file stays."""
+    for path in out_dir.glob(".*.tmp"):
+        match = _TMP_NAME.match(path.name)
+        if match and not pid_alive(int(match.group(1))):
+            path.unlink(missing_ok=True)
+
+
 def _prepare(study: Study, out_dir: Path) -> str:
-    """Create or check ``out_dir``; returns the fingerprint. A directory with another study's
-    specification but no chunk yet (e.g. the first chunk failed on a bad specification) is
-    taken over."""
+    """Check ``out_dir`` (created and locked by the caller); returns the fingerprint. A
+    directory with another study's specification but no chunk yet (e.g. the first chunk failed
+    on a bad specification) is taken over."""
     fingerprint = study.fingerprint()
-    out_dir.mkdir(parents=True, exist_ok=True)
     spec_path = out_dir / _SPEC_FILE
     has_chunks = any(out_dir.glob(_CHUNK_GLOB))
     if spec_path.exists() and has_chunks:
-        try:
-            existing = Study.from_dict(read_toml(spec_path, "study"))
-        except ConfigError as exc:
-            raise StudyError(f"{spec_path} is not a study specification: {exc}") from None
+        existing = _saved_study(out_dir)
         if existing.fingerprint() != fingerprint:
             raise StudyError(
-                f"{out_dir} holds a different study (fingerprint {existing.fingerprint()[:12]}"
-                f" != {fingerprint[:12]}); use another output directory"
+                f"{shorten(str(out_dir))} holds a different study (fingerprint"
+                f" {existing.fingerprint()[:12]} != {fingerprint[:12]}); use another output"
+                " directory"
             )
     else:
-        tmp = spec_path.with_name(f".{_SPEC_FILE}.{os.getpid()}.tmp")
+        tmp = _tmp_path(spec_path)
         tmp.write_text(study.dumps(), encoding="utf-8")
         os.replace(tmp, spec_path)
-    for stale in out_dir.glob(".*.tmp"):  # left by a crash during a write
-        stale.unlink(missing_ok=True)
+    _remove_stale_temporaries(out_dir)
     return fingerprint
+
+
+def _make_dir(out_dir: Path) -> None:
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise StudyError(
+            f"cannot create the output directory {shorten(str(out_dir))}:"
+            f" {exc.strerror or exc}"
+        ) from None
+    if not out_dir.is_dir():
+        raise StudyError(f"the output directory {shorten(str(out_dir))} is not a directory")
 
 
 class _Progress:
@@ -688,12 +920,14 @@ def run_study(
         The specification.
     out_dir : path
         Output directory (created). If it already holds this study, its valid chunks are
-        kept; a different study there is refused with :class:`StudyError`.
+        kept (an invalid one is recomputed, said on stderr); a different study there, or
+        another run writing there (the directory's lock, :mod:`drillstring.dirlock`), is
+        refused with :class:`StudyError`.
     threads : int
-        Threads of the batch engine per chunk (0: rayon's default, the available parallelism
-        or ``RAYON_NUM_THREADS``). With ``client``, the threads each task uses on its worker;
-        0 there means 1, as Dask already runs one task per worker thread. Results do not
-        depend on it.
+        Threads of the batch engine per chunk, 0 to :data:`MAX_THREADS` (0: rayon's default,
+        the available parallelism or ``RAYON_NUM_THREADS``). With ``client``, the threads each
+        task uses on its worker; 0 there means 1, as Dask already runs one task per worker
+        thread. Results do not depend on it.
     client : dask.distributed.Client, optional
         Run the chunks as tasks (:func:`run_chunk`) on the cluster; the results come back to
         this process, which writes them. Without it, chunks run here one after another.
@@ -712,6 +946,21 @@ def run_study(
         The chunks computed and skipped and the number of failed cases in the study.
     """
     out_dir = Path(out_dir)
+    threads = _bounded_int("threads", threads, 0, MAX_THREADS)
+    _make_dir(out_dir)
+    with exclusive(out_dir):
+        return _run_locked(study, out_dir, threads, client, progress, on_chunk, max_in_flight)
+
+
+def _run_locked(
+    study: Study,
+    out_dir: Path,
+    threads: int,
+    client: Any,
+    progress: bool,
+    on_chunk: Callable[[ChunkDone], None] | None,
+    max_in_flight: int | None,
+) -> StudyReport:
     fingerprint = _prepare(study, out_dir)
     report = StudyReport(out_dir=out_dir, n_cases=study.n_cases, n_chunks=study.n_chunks)
     todo = []
@@ -719,8 +968,14 @@ def run_study(
     try:
         for chunk in range(study.n_chunks):
             path = chunk_path(out_dir, chunk)
-            table = _read_chunk(path, study, chunk, fingerprint)
-            if table is None:
+            try:
+                table = _read_chunk(path, study, chunk, fingerprint)
+            except FileNotFoundError:
+                todo.append(chunk)
+                continue
+            except InvalidChunk as exc:
+                print(f"drillstring: {path}: not a valid chunk of this study ({exc});"
+                      " recomputing it", file=sys.stderr)  # fmt: skip
                 todo.append(chunk)
                 continue
             n_failed = _n_failed(table)
@@ -732,6 +987,10 @@ def run_study(
                 on_chunk(ChunkDone(chunk, n, n_failed, True, path))
         spec = study.to_dict()
         for chunk, table in _execute(spec, todo, threads, client, max_in_flight):
+            try:  # what is written must read back as valid (a worker of another version...)
+                check_chunk(table, study, chunk, fingerprint)
+            except InvalidChunk as exc:
+                raise StudyError(f"chunk {chunk} as computed is not valid: {exc}") from None
             path = chunk_path(out_dir, chunk)
             _write_atomic(table, path)
             n_failed = _n_failed(table)
@@ -813,22 +1072,36 @@ def load_study(
     out_dir = Path(out_dir)
     study = _saved_study(out_dir)
     fingerprint = study.fingerprint()
-    tables, missing = [], []
+    if columns is not None:
+        known = chunk_schema(study).names
+        unknown = [c for c in columns if c not in known]
+        if unknown:
+            raise StudyError(
+                f"{shorten(str(out_dir))}: no column {shorten(str(unknown[0]))!r} in this study;"
+                f" known: {shorten(', '.join(known), 400)}"
+            )
+    tables, missing, reasons = [], [], []
     for chunk in range(study.n_chunks):
         path = chunk_path(out_dir, chunk)
-        table = _read_chunk(path, study, chunk, fingerprint)
-        if table is None:
+        try:
+            table = _read_chunk(path, study, chunk, fingerprint)
+        except FileNotFoundError:
             missing.append(chunk)
+            continue
+        except InvalidChunk as exc:
+            missing.append(chunk)
+            reasons.append(f"{path.name}: {exc}")
+            continue
+        if columns is None:  # the scalar columns; time series through load_series
+            names = [c for c in table.column_names if not c.startswith("series.")]
         else:
-            if columns is None:  # the scalar columns; time series through load_series
-                names = [c for c in table.column_names if not c.startswith("series.")]
-            else:
-                names = [*_INDEX, *(c for c in columns if c not in _INDEX)]
-            tables.append(table.select(names))
+            names = [*_INDEX, *(c for c in columns if c not in _INDEX)]
+        tables.append(table.select(names))
     if missing and not allow_partial:
+        first = f"; {reasons[0]}" if reasons else ""
         raise StudyError(
-            f"{out_dir}: {len(missing)} of {study.n_chunks} chunks missing or invalid (first"
-            f" {missing[:5]}); rerun the study to complete it"
+            f"{shorten(str(out_dir))}: {len(missing)} of {study.n_chunks} chunks missing or"
+            f" invalid (first {missing[:5]}{first}); rerun the study to complete it"
         )
     if not tables:
         return pd.DataFrame()
@@ -857,9 +1130,11 @@ def load_series(out_dir: str | Path, signal: str) -> tuple[np.ndarray, np.ndarra
     fingerprint = study.fingerprint()
     t, rows = None, []
     for chunk in range(study.n_chunks):
-        table = _read_chunk(chunk_path(out_dir, chunk), study, chunk, fingerprint)
-        if table is None:
-            raise StudyError(f"{out_dir}: chunk {chunk} missing or invalid; rerun the study")
+        try:
+            table = _read_chunk(chunk_path(out_dir, chunk), study, chunk, fingerprint)
+        except (FileNotFoundError, InvalidChunk) as exc:
+            why = "missing" if isinstance(exc, FileNotFoundError) else f"invalid: {exc}"
+            raise StudyError(f"{out_dir}: chunk {chunk} {why}; rerun the study") from None
         t = np.array(json.loads(table.schema.metadata[_SERIES_T_KEY]), dtype=float)
         column = table.column(f"series.{signal}").combine_chunks()
         rows.append(column.flatten().to_numpy().reshape(len(table), t.size))
@@ -867,10 +1142,18 @@ def load_series(out_dir: str | Path, signal: str) -> tuple[np.ndarray, np.ndarra
 
 
 def _saved_study(out_dir: Path) -> Study:
+    """The specification saved in ``out_dir``; :class:`StudyError` if it is missing or is not
+    a valid specification (garbage, another program's file)."""
     spec_path = out_dir / _SPEC_FILE
     if not spec_path.exists():
-        raise StudyError(f"{out_dir} holds no study ({_SPEC_FILE} is missing)")
-    return Study.from_dict(read_toml(spec_path, "study"))
+        raise StudyError(f"{shorten(str(out_dir))} holds no study ({_SPEC_FILE} is missing)")
+    try:
+        return Study.from_dict(read_toml(spec_path, "study"))
+    except ConfigError as exc:
+        raise StudyError(
+            f"{shorten(str(spec_path))} is not a valid study specification:"
+            f" {shorten(str(exc), 200)}"
+        ) from None
 
 
 def _nullable(arrow_type: pa.DataType) -> Any:
@@ -884,11 +1167,11 @@ def add_run_arguments(parser: Any) -> None:
     """``--threads`` and ``--scheduler`` (shared by ``drillstring study`` and ``map``)."""
     parser.add_argument(
         "--threads",
-        type=int,
+        type=_threads,
         default=0,
         metavar="N",
-        help="threads of the batch engine (default 0: all CPUs; with --scheduler, per task, 0"
-        " meaning 1)",
+        help=f"threads of the batch engine, 0 to {MAX_THREADS} (default 0: all CPUs; with"
+        " --scheduler, per task, 0 meaning 1)",
     )
     parser.add_argument(
         "--scheduler",
@@ -896,6 +1179,20 @@ def add_run_arguments(parser: Any) -> None:
         help="run the chunks on the Dask cluster at ADDRESS (e.g. tcp://host:8786); needs"
         " dask[distributed]",
     )
+
+
+def _threads(text: str) -> int:
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {shorten(text)!r}") from None
+    if not 0 <= value <= MAX_THREADS:
+        raise argparse.ArgumentTypeError(
+            f"{shorten(text)} is out of range: allowed 0 to {MAX_THREADS}"
+        )
+    return value
 
 
 def add_study_arguments(parser: Any) -> None:
@@ -909,8 +1206,12 @@ def add_study_arguments(parser: Any) -> None:
     add_run_arguments(parser)
 
 
-def dask_client(address: str | None) -> Any:
-    """A ``dask.distributed.Client`` connected to ``address``, or a null context for None."""
+def dask_client(address: str | None, timeout: float = SCHEDULER_TIMEOUT) -> Any:
+    """A ``dask.distributed.Client`` connected to ``address``, or a null context for None.
+
+    Waits at most ``timeout`` seconds; an address that is malformed, unreachable or not a Dask
+    scheduler is a :class:`ConfigError` naming ``--scheduler``.
+    """
     import contextlib
 
     if address is None:
@@ -919,9 +1220,37 @@ def dask_client(address: str | None) -> Any:
         from distributed import Client
     except ImportError:
         raise ConfigError(
-            "--scheduler needs dask.distributed: pip install 'drillstring[dask]'"
+            "--scheduler needs dask.distributed: pip install 'drillstring[dask]'",
+            field="--scheduler",
         ) from None
-    return Client(address)
+    try:
+        return Client(address, timeout=timeout, set_as_default=False)
+    except Exception as exc:  # malformed (ValueError), unreachable (OSError), not Dask (...)
+        raise ConfigError(
+            f"--scheduler {shorten(str(address))!r}: cannot connect within {timeout:g} s"
+            f" ({type(exc).__name__}: {shorten(str(exc), 160)})",
+            field="--scheduler",
+            value=address,
+        ) from None
+
+
+def check_out_dir(out: Path) -> None:
+    """Refuse an output directory that cannot be created or written, before any computation
+    (:class:`ConfigError` naming ``--out``)."""
+    from .cli import output_dir
+
+    output_dir(out, "--out")
+
+
+def interrupted(out: Path, n_chunks: int) -> int:
+    """Report an interrupted run (Ctrl-C): what is on disk and how to resume; exit code 130."""
+    done = len(list(out.glob(_CHUNK_GLOB))) if out.is_dir() else 0
+    print(
+        f"drillstring: interrupted; {done} of {n_chunks} chunks are complete in {out}/:"
+        " rerun the same command to resume",
+        file=sys.stderr,
+    )
+    return 130
 
 
 def study_main(args: Any) -> int:
@@ -935,12 +1264,15 @@ def study_main(args: Any) -> int:
     study = load_study_spec(args.config)
     out = Path(args.out) if args.out else Path(Path(args.config).stem)
     quiet = getattr(args, "quiet", False)
+    check_out_dir(out)
     try:
         with dask_client(args.scheduler) as client:
             report = run_study(study, out, threads=args.threads, client=client, progress=not quiet)
     except StudyError as exc:
-        print(f"drillstring: error: {exc}", file=sys.stderr)
+        print(f"drillstring: error: {shorten(str(exc), 400)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        return interrupted(out, study.n_chunks)
     failed = report.n_failed
     print(
         f"{study.n_cases} cases in {out}/ ({len(report.computed)} chunks computed,"
