@@ -265,9 +265,8 @@ def _failure_line(label: str, res) -> str:
     f = res.failure
     message = str(f.get("message", "")).removeprefix("integration failed: ")
     t = f.get("t")
-    when = f" at t = {t:.6g} s" if isinstance(t, (int, float)) else ""
-    kind = f.get("kind", "unknown")
-    return f"{label}: integration failed{when} ({kind}): {shorten(message, 200)}"
+    when = f" at t = {t:.6g} s" if isinstance(t, (int, float)) else " at an unknown time"
+    return f"{label}: integration failed{when} ({f.get('kind')}): {shorten(message, 200)}"
 
 
 # --- simulate -----------------------------------------------------------------------------------

@@ -210,9 +210,9 @@ def compare_controllers(
 def _status(res) -> str:
     if res.failure is None:
         return "ok"
-    return (
-        f"failed at t = {res.failure['t']:.6g} s: {res.failure['kind']}: {res.failure['message']}"
-    )
+    from .result import failure_status
+
+    return f"{failure_status(res.failure)}: {res.failure['message']}"
 
 
 def _extra_metrics(res) -> dict[str, float]:

@@ -228,7 +228,7 @@ def distribution_from_dict(name: str, table: object) -> Distribution:
             allowed="a table",
         )
     kind = table.get("kind")
-    if kind not in _KINDS:
+    if not isinstance(kind, str) or kind not in _KINDS:
         raise ConfigError(
             f"{name}.kind = {kind!r} is not allowed: allowed one of {DISTRIBUTION_KINDS}",
             field=f"{name}.kind",

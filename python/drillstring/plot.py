@@ -122,7 +122,9 @@ def case_title(config: Config) -> str:
 def _status(res: Result) -> str:
     if res.failure is None:
         return ""
-    return f" (FAILED at t = {res.failure['t']:.4g} s: {res.failure['kind']})"
+    from .result import failure_status
+
+    return f" (FAILED {failure_status(res.failure, digits=4).removeprefix('failed ')})"
 
 
 # --- panels -------------------------------------------------------------------------------------
@@ -136,7 +138,7 @@ def _axes(ax: Axes | None) -> Axes:
 
 
 def _mark_failure(ax: Axes, res: Result) -> None:
-    if res.failure is not None:
+    if res.failure is not None and res.failure.get("t") is not None:
         ax.axvline(res.failure["t"], color="k", lw=1.0, ls="-.", label="integration failure")
 
 

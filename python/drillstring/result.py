@@ -9,7 +9,7 @@ output grid of the run. Everything is SI.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +22,7 @@ from .config import Config
 from .errors import ConfigError, FileFormatError, shorten
 from .tomlio import parse_toml, regular_file_fd
 
-__all__ = ["STATE_NAMES", "UNITS", "Result"]
+__all__ = ["STATE_NAMES", "UNITS", "Result", "failure_status"]
 
 STATE_NAMES = (
     "r", "r_dot", "theta", "theta_dot", "phi", "phi_dot",
@@ -284,11 +284,19 @@ class Result:
         )
 
     def __repr__(self) -> str:
-        status = "ok" if self.ok else f"failed at t = {self.failure['t']}: {self.failure['kind']}"
+        status = "ok" if self.ok else failure_status(self.failure)
         return (
             f"<Result {self.config.controller.kind}, {len(self.t)} samples to "
             f"t = {self.t[-1] if len(self.t) else 0:g} s, {len(self.events)} events, {status}>"
         )
+
+
+def failure_status(failure: Mapping[str, Any], digits: int = 6) -> str:
+    """``failed at t = <t> s: <kind>`` (``digits`` significant digits), or ``failed at an unknown
+    time: <kind>`` for a failure without a time (an initial state that is not finite, ...)."""
+    t = failure.get("t")
+    when = f"at t = {t:.{digits}g} s" if isinstance(t, (int, float)) else "at an unknown time"
+    return f"failed {when}: {failure.get('kind', 'unknown')}"
 
 
 def _check_meta(meta: Any, bad: Callable[[str], Exception]) -> None:

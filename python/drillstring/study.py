@@ -446,8 +446,9 @@ def base_config(table: Mapping[str, Any], root: Path | None = None) -> Config:
                 field="base.file",
                 value=path,
             )
+        data = read_toml((root or Path.cwd()) / path, "base.file")  # errors name the file
         try:
-            start = Config.from_dict(read_toml((root or Path.cwd()) / path, "base.file")).to_dict()
+            start = Config.from_dict(data).to_dict()
         except ConfigError as exc:
             raise exc.with_prefix("base") from None
     else:
@@ -1223,15 +1224,34 @@ def dask_client(address: str | None, timeout: float = SCHEDULER_TIMEOUT) -> Any:
             "--scheduler needs dask.distributed: pip install 'drillstring[dask]'",
             field="--scheduler",
         ) from None
+    from distributed.comm import get_address_host_port
+
     try:
-        return Client(address, timeout=timeout, set_as_default=False)
-    except Exception as exc:  # malformed (ValueError), unreachable (OSError), not Dask (...)
+        get_address_host_port(address)  # the syntax first: a Client would linger on it
+    except (ValueError, TypeError) as exc:
         raise ConfigError(
-            f"--scheduler {shorten(str(address))!r}: cannot connect within {timeout:g} s"
-            f" ({type(exc).__name__}: {shorten(str(exc), 160)})",
+            f"--scheduler {shorten(str(address))!r} is not a scheduler address"
+            f" ({shorten(str(exc), 160)}); e.g. tcp://host:8786",
             field="--scheduler",
             value=address,
         ) from None
+    class QuietClient(Client):
+        """A client whose clean-up after a failed connection neither waits long nor prints
+        a traceback (``Client.__del__`` does both after, e.g., a peer that is not Dask)."""
+
+        def __del__(self) -> None:
+            with contextlib.suppress(Exception):
+                self.close(timeout=1)
+
+    try:
+        return QuietClient(address, timeout=timeout, set_as_default=False)
+    except Exception as exc:  # unreachable (OSError), not a Dask scheduler (anything)
+        reason = f"{type(exc).__name__}: {shorten(str(exc), 160)}"
+    raise ConfigError(
+        f"--scheduler {shorten(str(address))!r}: cannot connect within {timeout:g} s ({reason})",
+        field="--scheduler",
+        value=address,
+    )
 
 
 def check_out_dir(out: Path) -> None:
