@@ -23,6 +23,7 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import sys
 import tempfile
 import time
@@ -105,7 +106,11 @@ def _config(arg: str) -> Config:
     if arg in PRESETS and not Path(arg).is_file():
         return preset(arg)
     path = Path(arg)
-    if not path.exists():
+    try:
+        exists = path.exists() or path.is_symlink()  # a dangling link: read_toml says why
+    except OSError:  # a name too long, ...: read_toml says why
+        exists = True
+    if not exists:
         raise ConfigError(
             f"no configuration file {shorten(arg)!r} (CONFIG is a TOML file or one of the"
             f" presets {', '.join(PRESETS)})"
@@ -125,9 +130,15 @@ def output_dir(path: str | Path, option: str) -> Path:
     naming ``option``."""
     path = Path(path)
     shown = shorten(str(path))
-    if path.exists() and not path.is_dir():
-        raise ConfigError(f"{option} {shown!r} is a file, not a directory", field=option)
     try:
+        if path.exists() and not path.is_dir():
+            raise ConfigError(f"{option} {shown!r} is a file, not a directory", field=option)
+        blocker = next((p for p in path.parents if p.exists() and not p.is_dir()), None)
+        if blocker is not None:
+            raise ConfigError(
+                f"{option} {shown!r}: {shorten(str(blocker))!r} is a file, not a directory",
+                field=option,
+            )
         path.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=path):
             pass
@@ -138,15 +149,34 @@ def output_dir(path: str | Path, option: str) -> Path:
     return path
 
 
+def _is_dir(path: Path) -> bool:
+    try:
+        return path.is_dir()
+    except OSError:  # e.g. a name too long: output_dir says why
+        return False
+
+
 def output_file(path: str | Path, option: str) -> Path:
     """Check that file ``path`` can be written (its directory is created), before any
     computation; raises :class:`ConfigError` naming ``option``."""
     path = Path(path)
-    if path.is_dir():
+    if _is_dir(path):
         raise ConfigError(
             f"{option} {shorten(str(path))!r} is a directory, not a file name", field=option
         )
     output_dir(path.parent, f"{option} (its directory)")
+    try:
+        if not path.exists():  # the name itself (too long, ...): create it and take it back
+            with open(path, "xb"):
+                pass
+            path.unlink()
+        elif not os.access(path, os.W_OK):
+            raise PermissionError(13, "Permission denied")
+    except OSError as exc:
+        raise ConfigError(
+            f"{option} {shorten(str(path))!r}: cannot write there ({exc.strerror or exc})",
+            field=option,
+        ) from None
     return path
 
 

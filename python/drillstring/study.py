@@ -1207,14 +1207,16 @@ def add_study_arguments(parser: Any) -> None:
     add_run_arguments(parser)
 
 
-def dask_client(address: str | None, timeout: float = SCHEDULER_TIMEOUT) -> Any:
+def dask_client(address: str | None, timeout: float | None = None) -> Any:
     """A ``dask.distributed.Client`` connected to ``address``, or a null context for None.
 
-    Waits at most ``timeout`` seconds; an address that is malformed, unreachable or not a Dask
-    scheduler is a :class:`ConfigError` naming ``--scheduler``.
+    Waits at most ``timeout`` seconds (default :data:`SCHEDULER_TIMEOUT`); an address that is
+    malformed, unreachable or not a Dask scheduler is a :class:`ConfigError` naming
+    ``--scheduler``.
     """
     import contextlib
 
+    timeout = SCHEDULER_TIMEOUT if timeout is None else timeout
     if address is None:
         return contextlib.nullcontext(None)
     try:
