@@ -78,9 +78,20 @@ def deadline(seconds: int):
         signal.signal(signal.SIGALRM, old)
 
 
+#: With ``DRILLSTRING_FUZZ_LOG=<file>``, the first input of every lead's class is appended there.
+LOG = os.environ.get("DRILLSTRING_FUZZ_LOG")
+_logged: set[str] = set()
+_current: dict[str, Any] = {}
+
+
 def lead(what: str) -> None:
     """A known outcome of the lead's layer: counted, or a failure with STRICT."""
     event(f"lead: {what}")
+    if LOG and what not in _logged:
+        _logged.add(what)
+        shown = repr(_current.get("input"))
+        with open(LOG, "a", encoding="utf-8") as fh:
+            fh.write(f"{what}\t{shown[:3000]}\n")
     if STRICT:
         raise AssertionError(f"lead's class: {what}")
 
@@ -170,7 +181,7 @@ def check_rejection(exc: ConfigError, keys: list[str], text: str | None = None) 
     message = str(exc)
     if len(message) > MAX_MESSAGE:
         if origin(exc) in LEAD_FILES:
-            lead(f"{len(message)}-character message from {origin(exc)}")
+            lead(f"a message of more than {MAX_MESSAGE} characters from {origin(exc)}")
         else:
             raise AssertionError(f"a {len(message)}-character message: {message[:200]}")
     field = exc.field
@@ -271,6 +282,36 @@ def check_simulation(sandbox: Sandbox, data: dict) -> None:
 @FUZZ
 @given(data=config_dicts)
 def test_config_dicts(sandbox, data):
+    _current["input"] = data
+    cfg = construct(data)
+    if cfg is not None:
+        event("constructed")
+        check_simulation(sandbox, short(cfg))
+
+
+def numeric_keys() -> list[tuple[str, str]]:
+    return [(s, k) for s, t in BASE.items() for k, v in t.items()
+            if isinstance(v, (int, float)) and not isinstance(v, bool)]  # fmt: skip
+
+
+extremes = st.lists(
+    st.sampled_from(numeric_keys()).flatmap(
+        lambda sk: st.tuples(st.just(sk), near(BASE[sk[0]][sk[1]]))
+    ),
+    min_size=1,
+    max_size=3,
+)
+
+
+@FUZZ
+@given(changes=extremes)
+def test_valid_extremes(sandbox, changes):
+    """The paper's configuration with one to three numbers scaled far (most still valid):
+    what the core does at the edges of the accepted ranges."""
+    data = {section: dict(table) for section, table in BASE.items()}
+    for (section, key), value in changes:
+        data[section][key] = value
+    _current["input"] = {f"{s}.{k}": v for (s, k), v in changes}
     cfg = construct(data)
     if cfg is not None:
         event("constructed")
@@ -337,6 +378,7 @@ def toml_texts(draw) -> bytes:
 def test_toml_text_through_loads(data):
     """``drillstring.loads`` (config.py; the lead will route it through tomlio)."""
     text = data.decode("utf-8", "replace")
+    _current["input"] = text
     try:
         with deadline(10):
             ds.loads(text)
@@ -368,6 +410,7 @@ def _keys(text: str) -> list[str]:
 def test_toml_text_through_parse_toml(data):
     """``tomlio.parse_toml`` then ``Config.from_dict``: the path files take."""
     text = data.decode("utf-8", "replace")
+    _current["input"] = text
     try:
         with deadline(10):
             parsed = parse_toml(text)
@@ -386,6 +429,7 @@ def test_toml_text_through_parse_toml(data):
 @FUZZ
 @given(data=toml_texts())
 def test_toml_file_through_the_command_line(sandbox, data):
+    _current["input"] = data
     try:
         parsed = parse_toml(data.decode("utf-8"))
     except (ConfigError, UnicodeDecodeError):
