@@ -544,7 +544,7 @@ def test_lead_a_tiny_max_step_is_refused_or_bounded(tmp_path):
     path = write(tmp_path / "slow.toml", "[run]\nt_end = 1.0\n[solver]\nmax_step = 1e-8\n"
                  "max_steps = 1000000000000\n")  # fmt: skip
     try:
-        proc = console("simulate", str(path), timeout=20)
+        proc = console("simulate", str(path), timeout=8)
     except subprocess.TimeoutExpired:
-        pytest.fail("still running after 20 s")
+        pytest.fail("still running after 8 s")
     assert proc.returncode == 2 and "max_step" in one_line(proc.stderr)
