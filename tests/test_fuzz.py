@@ -89,11 +89,22 @@ def lead(what: str) -> None:
     event(f"lead: {what}")
     if LOG and what not in _logged:
         _logged.add(what)
-        shown = repr(_current.get("input"))
+        shown = repr(printable(_current.get("input")))
         with open(LOG, "a", encoding="utf-8") as fh:
             fh.write(f"{what}\t{shown[:3000]}\n")
     if STRICT:
         raise AssertionError(f"lead's class: {what}")
+
+
+def printable(value: Any) -> Any:
+    """``value`` with integers too long for ``repr`` (over 4300 digits) summarised."""
+    if isinstance(value, int) and value.bit_length() > 10_000:
+        return f"<an integer of {value.bit_length()} bits>"
+    if isinstance(value, dict):
+        return {printable(k): printable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(printable(v) for v in value)
+    return value
 
 
 def origin(exc: BaseException) -> str:
@@ -110,6 +121,28 @@ def deep(n: int, leaf: Any = 1.0) -> Any:
     return leaf
 
 
+class Deep:
+    """A value nested ``n`` lists deep, kept flat until the test needs it (hypothesis's own
+    printing of a failing example would overflow the stack)."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+
+    def __repr__(self) -> str:
+        return f"deep({self.n})"
+
+
+def expand(value: Any) -> Any:
+    """``value`` with every :class:`Deep` made the nested list it stands for."""
+    if isinstance(value, Deep):
+        return deep(value.n)
+    if isinstance(value, dict):
+        return {k: expand(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [expand(v) for v in value]
+    return value
+
+
 FACTORS = [1e-300, 1e-30, 1e-9, 1e-3, 0.1, 0.5, 0.9, 1.1, 2.0, 10.0, 1e3, 1e9, 1e30, 1e300]
 
 hostile = st.one_of(
@@ -123,7 +156,7 @@ hostile = st.one_of(
     st.binary(max_size=6),
     st.lists(st.floats() | st.integers(), max_size=7),
     st.dictionaries(st.text(max_size=4), st.floats(), max_size=2),
-    st.integers(1, 3000).map(deep),
+    st.integers(1, 3000).map(Deep),
 )
 
 
@@ -219,16 +252,24 @@ def construct(data: dict) -> ds.Config | None:
         raise AssertionError(f"{type(exc).__name__} instead of a ConfigError: {exc}") from exc
 
 
+def _number(value: Any) -> float:
+    try:
+        return float(value)
+    except OverflowError:  # an integer beyond float range that the configuration accepted
+        return math.inf
+
+
 def lead_class_of(data: dict) -> str | None:
     """The lead's budget class a configuration falls in (what would abort or hang today)."""
     run, solver = data.get("run", {}), data.get("solver", {})
-    t_end = min(float(run.get("t_end", 30.0)), T_END)
-    dt = min(float(run.get("dt", 1e-3)), t_end)
+    t_end = min(_number(run.get("t_end", 30.0)), T_END)
+    dt = min(_number(run.get("dt", 1e-3)), t_end)
     if t_end / dt > 1e6:
         return "output grid not budgeted (t_end / dt > 1e6)"
-    if float(solver.get("event_samples", 4)) > 1e4:
+    if _number(solver.get("event_samples", 4)) > 1e4:
         return "event_samples unbounded"
-    if float(solver.get("max_steps", 1e7)) > 1e7 or t_end / float(solver.get("max_step", 1)) > 1e7:
+    max_step = _number(solver.get("max_step", 1.0))
+    if _number(solver.get("max_steps", 1e7)) > 1e7 or t_end / max_step > 1e7:
         return "max_steps / max_step unbounded"
     return None
 
@@ -283,7 +324,7 @@ def check_simulation(sandbox: Sandbox, data: dict) -> None:
 @given(data=config_dicts)
 def test_config_dicts(sandbox, data):
     _current["input"] = data
-    cfg = construct(data)
+    cfg = construct(expand(data))
     if cfg is not None:
         event("constructed")
         check_simulation(sandbox, short(cfg))
