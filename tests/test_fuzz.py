@@ -221,6 +221,8 @@ def check_rejection(exc: ConfigError, keys: list[str], text: str | None = None) 
     if field is not None:  # "" is a key too
         assert names_a_key(str(field), keys), (field, keys)
         return
+    if any(repr(str(k)) in message for k in keys):  # the message quotes the key
+        return
     if text is not None and ("not valid TOML" in message or "line " in message):
         return
     raise AssertionError(f"a rejection naming no key: {message[:300]}")

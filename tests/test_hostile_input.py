@@ -3,9 +3,8 @@ value, shape, option or environment ends as exit code 2 with one line naming the
 argument (long values shortened), a failed integration as exit 3 with its time (when it has
 one) and cause, an internal error as exit 1 -- never a traceback, a hang or an abort.
 
-The cases marked ``xfail(strict=True)`` are classes owned by the configuration and binding
-layer (output-grid budget, bounds on solver settings, panics at the binding); they pass once
-that layer handles them, and then the mark must go."""
+The case marked ``xfail(strict=True)`` is a class owned by the configuration layer (a minimum
+of ``solver.max_step``); it passes once that layer handles it, and then the mark must go."""
 
 from __future__ import annotations
 
@@ -189,8 +188,8 @@ def test_a_megabyte_value_is_not_echoed(capsys, tmp_path, text, key):
     path = write(tmp_path / "long.toml", text)
     code, _, err = run(capsys, "simulate", str(path))
     assert code == 2
-    line = one_line(err)
-    assert key in line and "characters)..." in line
+    line = one_line(err)  # at most ~500 characters
+    assert key in line and "xxxxxxxxxx..." in line
 
 
 def test_shorten_keeps_both_ends():
@@ -518,31 +517,27 @@ def test_a_panic_escaping_is_an_internal_error_on_one_line(capsys, monkeypatch):
     )
 
 
-# --- the configuration and binding layer (the lead's classes) ------------------------------------
+# --- budgets of the configuration layer ----------------------------------------------------------
 
 LEAD = "configuration/binding layer (issue 13, lead's part): "
 
 
-@pytest.mark.xfail(strict=True, reason=LEAD + "output grid not budgeted: Rust capacity-overflow "
-                   "panic, exit 1 instead of 2")  # fmt: skip
-def test_lead_t_end_1e300_is_a_field_error():
+def test_t_end_1e300_is_a_field_error():  # was a capacity-overflow panic, exit 1
     proc = console("simulate", "paper", "--t-end", "1e300")
     assert proc.returncode == 2 and "t_end" in one_line(proc.stderr)
 
 
-@pytest.mark.xfail(strict=True, reason=LEAD + "output grid not budgeted: a 240 TB allocation "
-                   "aborts the process (SIGABRT)")  # fmt: skip
-def test_lead_a_tiny_dt_is_a_field_error(tmp_path):
+def test_a_tiny_dt_is_a_field_error(tmp_path):  # was a 240 TB allocation: SIGABRT
     path = write(tmp_path / "dense.toml", "[run]\nt_end = 30.0\ndt = 1e-12\n")
     proc = console("simulate", str(path))
     assert proc.returncode == 2 and "dt" in one_line(proc.stderr)
 
 
 @pytest.mark.xfail(strict=True, reason=LEAD + "max_step has no minimum relative to t_end: "
-                   "max_step = 1e-8 with a huge max_steps runs for minutes")  # fmt: skip
+                   "max_step = 1e-8 with max_steps = 1e9 (allowed) runs for minutes")  # fmt: skip
 def test_lead_a_tiny_max_step_is_refused_or_bounded(tmp_path):
     path = write(tmp_path / "slow.toml", "[run]\nt_end = 1.0\n[solver]\nmax_step = 1e-8\n"
-                 "max_steps = 1000000000000\n")  # fmt: skip
+                 "max_steps = 1000000000\n")  # fmt: skip
     try:
         proc = console("simulate", str(path), timeout=8)
     except subprocess.TimeoutExpired:

@@ -365,8 +365,7 @@ def test_a_starting_run_removes_only_stale_temporaries_of_its_own(tmp_path):
 
 def test_sigint_stops_a_study_cleanly_and_the_resume_is_exact(tmp_path):
     out = tmp_path / "interrupted"
-    # 5 chunks of 40 cases, about a second each: the core does not poll for signals, so the
-    # interrupt is seen when the running chunk returns.
+    # 5 chunks of 40 cases, about a second each.
     spec = spec_file(tmp_path / "s.toml", seed=5, n_cases=200, chunk_size=40, **SLOW)
     proc = cli("study", str(spec), "--out", str(out))
     deadline = time.monotonic() + 120
@@ -381,7 +380,7 @@ def test_sigint_stops_a_study_cleanly_and_the_resume_is_exact(tmp_path):
     finally:
         proc.kill()
     waited = time.monotonic() - sent
-    print(f"SIGINT to exit: {waited:.2f} s")  # reported; the core does not poll signals yet
+    print(f"SIGINT to exit: {waited:.2f} s")
     assert proc.returncode == 130, err
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in err, err
@@ -389,7 +388,7 @@ def test_sigint_stops_a_study_cleanly_and_the_resume_is_exact(tmp_path):
     assert "rerun the same command" in lines[0]
     done = len(list(out.glob("chunk-*.parquet")))
     assert 2 <= done < 5 and f"{done} of 5 chunks are complete" in lines[0]
-    assert waited < 10
+    assert waited < 3
     assert not list(out.glob(".*.tmp"))
     resumed = cli("study", str(spec), "--out", str(out))
     stdout, err = resumed.communicate(timeout=300)
@@ -401,12 +400,10 @@ def test_sigint_stops_a_study_cleanly_and_the_resume_is_exact(tmp_path):
     pd.testing.assert_frame_equal(load_study(out), load_study(whole), check_exact=True)
 
 
-@pytest.mark.xfail(strict=True, reason="lead (issue 13): the Rust loop does not poll for "
-                   "signals, so Ctrl-C waits for the whole run")  # fmt: skip
-def test_sigint_stops_a_long_single_run_within_a_second(tmp_path):
+def test_sigint_stops_a_long_single_run_from_the_command_line_within_a_second(tmp_path):
     path = tmp_path / "long.toml"
     # About 18 s of computation (6 s per 1e5 s simulated at dt = 1 s).
-    path.write_text("[run]\nt_end = 3e5\ndt = 1.0\n[solver]\nmax_steps = 1000000000000\n")
+    path.write_text("[run]\nt_end = 3e5\ndt = 1.0\n[solver]\nmax_steps = 1000000000\n")
     proc = cli("simulate", str(path))
     time.sleep(2.5)  # imports done, integrating
     assert proc.poll() is None

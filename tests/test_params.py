@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from reference_model import lumped
 
-# Table 1 as printed (kN and GPa converted by hand), plus the MODEL-NOTES additions.
+# Table 1 as printed (kN and GPa converted by hand), plus the additions of docs/model.md.
 TABLE1_PRINTED = {
     "young_modulus": 210e9,
     "rho": 7850.0,
@@ -76,7 +76,7 @@ def test_critical_frequencies_match_section_4():
 
 def test_rop_and_depth_of_cut():
     d = Params.table1().derived()
-    # MODEL-NOTES: ~4.4 mm/s, 16 m/h
+    # docs/model.md: ~4.4 mm/s, 16 m/h
     assert d.rop == pytest.approx(4.408e-3, rel=1e-3)
     assert d.rop * 3600 == pytest.approx(15.9, abs=0.1)
     assert d.delta_c == pytest.approx(2 * math.pi * d.rop / 11.6, rel=1e-12)
@@ -123,7 +123,7 @@ def test_bending_stiffness_decreases_with_wob_and_tob():
     d = Params.table1().derived()
     assert d.k(0.0, 0.0) == d.k_0
     # (A.4): the Euler buckling load of the simply supported section is 2 l_1 k_0 / pi^2
-    f_euler = 2 * d.l_1 * d.k_0 / math.pi**2
+    f_euler = 2 * Params.table1().l_1 * d.k_0 / math.pi**2
     assert d.k(f_euler, 0.0) == pytest.approx(0.0, abs=1e-9 * d.k_0)
     assert d.k(1e5, 7.8e3) < d.k(1e5, 0.0) < d.k_0
 

@@ -51,7 +51,7 @@ _MAX_LINE = 400
 #: Resolution of raster figures accepted by ``--dpi``, dots per inch.
 DPI_RANGE = (10.0, 600.0)
 
-PRESETS = ("paper", "paper_open_loop", "paper_closed_loop")
+PRESETS = ("paper", "paper_open_loop", "paper_closed_loop", "paper_fig6", "paper_fig6_closed_loop")
 
 _PROG = "drillstring"
 
@@ -292,11 +292,12 @@ def _write_figures(write, what: str, progress: _Progress) -> Any:
 def _failure_line(label: str, res) -> str:
     """``<label>: integration failed at t = ... s (<kind>): <cause>``; a failure before the
     first step (an initial state that is not finite, ...) has no time."""
+    from .result import failure_time
+
     f = res.failure
     message = str(f.get("message", "")).removeprefix("integration failed: ")
-    t = f.get("t")
-    when = f" at t = {t:.6g} s" if isinstance(t, (int, float)) else " at an unknown time"
-    return f"{label}: integration failed{when} ({f.get('kind')}): {shorten(message, 200)}"
+    cause = shorten(message, 200)
+    return f"{label}: integration failed {failure_time(f)} ({f.get('kind')}): {cause}"
 
 
 # --- simulate -----------------------------------------------------------------------------------
@@ -406,7 +407,7 @@ def _cmd_lqr(args: argparse.Namespace) -> int:
     )
     print(
         f"weights Q = diag({', '.join(f'{v:g}' for v in q)}), R = {r:g}"
-        + ("  (MODEL-NOTES)" if q == TABLE1_Q and r == TABLE1_R else "")
+        + ("  (docs/model.md)" if q == TABLE1_Q and r == TABLE1_R else "")
     )
     print()
     units = ("V/rad", "V/rad", "V s/rad", "V s/rad", "V/A")
@@ -454,24 +455,31 @@ def _complex(z: complex) -> str:
 
 # --- info ---------------------------------------------------------------------------------------
 
+#: Appendix A quantities: core name -> (symbol, unit, meaning).
 _DERIVED_UNITS = {
-    "I_A": ("m^4", "area moment of inertia of the collars"),
-    "I_p": ("m^4", "polar moment of inertia of the drill pipe"),
-    "G": ("Pa", "shear modulus E / (2 (1 + nu))"),
-    "J": ("kg m^2", "drillstring mass moment of inertia (A.1)"),
-    "m": ("kg", "effective mass of the collars (A.2)"),
-    "m_f": ("kg", "added fluid mass (A.3)"),
-    "k_0": ("N/m", "bending stiffness k at zero WOB and TOB (A.4)"),
-    "k_T": ("N m/rad", "torsional stiffness (A.5)"),
-    "c_h": ("N s^2/m^2", "hydrodynamic damping (A.6)"),
-    "c_v": ("N m s", "viscous damping (A.7)"),
-    "m_a": ("kg", "effective axial mass (A.8)"),
-    "k_a": ("N/m", "effective axial stiffness (A.9)"),
-    "clearance": ("m", "radial clearance (d_h - d_o) / 2"),
-    "R": ("m", "collar radius d_o / 2"),
-    "r_h": ("m", "bit radius d_h / 2"),
-    "rop": ("m/s", "rate of penetration (Eq. 13)"),
-    "delta_c": ("m", "depth of cut per revolution (Eq. 12)"),
+    "i_a": ("I_A", "m^4", "area moment of inertia of the collars"),
+    "i_p": ("I_p", "m^4", "polar moment of inertia of the drill pipe"),
+    "shear_modulus": ("G", "Pa", "shear modulus E / (2 (1 + nu))"),
+    "j": ("J", "kg m^2", "drillstring mass moment of inertia (A.1)"),
+    "m": ("m", "kg", "effective mass of the collars (A.2)"),
+    "m_f": ("m_f", "kg", "added fluid mass (A.3)"),
+    "m_lat": ("m + m_f", "kg", "lateral mass"),
+    "k_0": ("k_0", "N/m", "bending stiffness k at zero WOB and TOB (A.4)"),
+    "k_tob": ("pi^3/(2 l_1^2)", "1/m^2", "TOB coefficient of k (A.4)"),
+    "k_wob": ("pi^2/(2 l_1)", "1/m", "WOB coefficient of k (A.4)"),
+    "k_t": ("k_T", "N m/rad", "torsional stiffness (A.5)"),
+    "c_h": ("c_h", "N s^2/m^2", "hydrodynamic damping (A.6)"),
+    "c_v": ("c_v", "N m s", "viscous damping (A.7)"),
+    "m_a": ("m_a", "kg", "effective axial mass (A.8)"),
+    "k_a": ("k_a", "N/m", "effective axial stiffness (A.9)"),
+    "clearance": ("c", "m", "radial clearance (d_h - d_o) / 2"),
+    "r_collar": ("R", "m", "collar radius d_o / 2"),
+    "r_h": ("r_h", "m", "bit radius d_h / 2"),
+    "rop": ("ROP", "m/s", "rate of penetration (Eq. 13)"),
+    "delta_c": ("delta_c", "m", "depth of cut per revolution (Eq. 12)"),
+    "tob_cutting": ("zeta sqrt(r_h delta_c)", "m", "cutting term of the TOB (Eq. 11)"),
+    "j_drive": ("J_rt + n^2 J_m", "kg m^2", "drive inertia at the table (Eq. 4)"),
+    "n_k_m": ("n K_m", "N m/A", "motor torque constant at the table"),
 }
 
 #: Critical frequencies: core key -> (label, paper value in rad/s, Section 4).
@@ -479,20 +487,20 @@ _FREQUENCIES = {
     "omega_axial": ("axial", 3.97),
     "omega_torsional": ("torsional", 1.3),
     "omega_whirl": ("whirl (bending)", 6.65),
-    "omega_axial_in_contact": ("axial with the bit in contact", 26.3),
+    "omega_axial_contact": ("axial with the bit in contact", 26.3),
 }
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
     import drillstring as ds
 
-    from . import plot
+    from .display import case_title
     from .params import Params
 
     cfg = _config(args.config)
     d = ds.derived(cfg)
     p = cfg.params
-    print(f"{args.config}: {plot.case_title(cfg)}")
+    print(f"{args.config}: {case_title(cfg)}")
     print(
         f"controller {cfg.controller.kind}, wall model {cfg.wall.model}, TOB model"
         f" {cfg.model.tob_model}, t_end = {cfg.run.t_end:g} s, dt = {cfg.run.dt:g} s"
@@ -502,8 +510,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
     for key, value in d.items():
         if key in _FREQUENCIES:
             continue
-        unit, meaning = _DERIVED_UNITS.get(key, ("", ""))
-        rows.append((key, _fmt(value), unit, meaning))
+        symbol, unit, meaning = _DERIVED_UNITS.get(key, (key, "", ""))
+        rows.append((symbol, _fmt(value), unit, meaning))
     print(_table(rows, ("quantity", "value", "unit", "meaning"), "lrll"))
     table1 = p == Params.table1()
     print(f"\ncritical frequencies (rad/s), desired speed ω_d = {p.omega_d:g} rad/s:")
@@ -547,15 +555,25 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     from .compare import run_configs
 
     progress = _Progress(args.quiet)
+    fig6 = args.reading == "fig6"
+    names = ("paper_fig6", "paper_fig6_closed_loop") if fig6 else ("paper_open_loop",
+                                                                   "paper_closed_loop")
     configs = {
-        "open loop": _with_t_end(preset("paper_open_loop"), args.t_end),
-        "LQR (Table 1 gains)": _with_t_end(preset("paper_closed_loop"), args.t_end),
+        "open loop": _with_t_end(preset(names[0]), args.t_end),
+        "LQR (Table 1 gains)": _with_t_end(preset(names[1]), args.t_end),
     }
     if args.out is not None:
         output_dir(args.out, "--out")
     cmp = run_configs(configs, progress)
     print(f"The paper's Table 1 case, ω_d = 11.6 rad/s, F_0 = 100 kN, {_t_end(configs)} s:")
-    print("open loop = Figs. 2-6 (V_c = K_m n ω_d), LQR = Figs. 7-11 (Eq. 21, Table 1 gains)\n")
+    print("open loop = Figs. 2-6 (V_c = K_m n ω_d), LQR = Figs. 7-11 (Eq. 21, Table 1 gains)")
+    if fig6:
+        print(
+            "Fig. 6 reading: friction arm 2 r_h/3 (flat bit) in Eq. 11 and the drag (A.6) with the"
+            " collar radius d_o/2.\nA qualitative reproduction of the open-loop wall impacts of"
+            " Fig. 6, not agreement with the paper's numbers."
+        )
+    print()
     _print_comparison(cmp.table)
     _verdicts(cmp.table)
     if args.out is None:
@@ -569,9 +587,10 @@ def _cmd_paper(args: argparse.Namespace) -> int:
                 f"figures to {out / sub}/",
                 progress,
             )
-        fig = plot.compare_figure(
-            cmp.results, title="Table 1: open loop (Figs. 2-6) vs LQR state feedback (Figs. 7-11)"
-        )
+        title = "Table 1: open loop (Figs. 2-6) vs LQR state feedback (Figs. 7-11)"
+        if fig6:
+            title += "\nFig. 6 reading (arm 2 r_h/3, c_h with d_o/2): qualitative reproduction"
+        fig = plot.compare_figure(cmp.results, title=title)
         _write_figures(
             lambda: plot.save_figures({"compare": fig}, out, args.format, dpi=args.dpi),
             f"comparison figure to {out}/",
@@ -802,7 +821,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         formatter_class=raw,
         help="design the LQR of Eq. 21, compare with Table 1",
         description="Design the LQR state feedback of Eq. 21 on the reduced model (Eqs. 18-20)"
-        " for the configuration's parameters, with the MODEL-NOTES weights"
+        " for the configuration's parameters, with the weights of docs/model.md"
         " Q = diag(50, 100, 75, 300, 1e-4), R = 1 unless given; print the gains against"
         " Table 1 and the closed-loop eigenvalues.",
         epilog="examples:\n  drillstring lqr paper\n"
@@ -844,9 +863,18 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         description="Run the paper's Table 1 case open loop (Figs. 2-6) and with the Table 1"
         " LQR gains (Figs. 7-11), print their summaries and, with --out, write both figure"
         " sets (DIR/open_loop/, DIR/closed_loop/) and the comparison DIR/compare.png.",
-        epilog="example:\n  drillstring paper --out out/paper",
+        epilog="examples:\n  drillstring paper --out out/paper\n"
+        "  drillstring paper --reading fig6 --out out/fig6",
     )
     p.add_argument("--out", metavar="DIR", help="directory for the figures")
+    p.add_argument(
+        "--reading",
+        choices=("default", "fig6"),
+        default="default",
+        help="default: the documented readings; fig6: the flat-bit friction arm and the drag"
+        " with the collar radius (presets paper_fig6, paper_fig6_closed_loop), a qualitative"
+        " reproduction of the open-loop wall impacts of Fig. 6",
+    )
     p.set_defaults(func=_cmd_paper)
 
     p = sub.add_parser(
@@ -910,6 +938,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, _UsageError, StudyError, FileFormatError) as exc:
         print(f"{_PROG}: error: {error_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
+    except ImportError as exc:  # an optional dependency (drillstring._extras) is missing
+        print(f"{_PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
     except KeyboardInterrupt:
         print(
             f"{_PROG}: interrupted{getattr(args, 'interrupted_note', '')}",

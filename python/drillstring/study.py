@@ -68,16 +68,24 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
-import pyarrow as pa
-import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
+from ._extras import missing_extra
+
+try:
+    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+except ImportError as exc:
+    raise missing_extra(exc, "study", "drillstring.study") from exc
+
+from . import _schema
 from .config import Config, preset
 from .config import _check_int as _int
 from .dirlock import exclusive, pid_alive
 from .errors import ConfigError, ConfigTypeError, StudyError, shorten
 from .formation import Distribution, RandomLayers, distribution_from_dict
+from .progress import Progress
 from .streams import case_draws
 from .tomlio import read_toml
 
@@ -101,37 +109,18 @@ __all__ = [
     "study_main",
 ]
 
-FLOAT_METRICS = (
-    "peak_bit_speed",
-    "min_bit_speed",
-    "stick_fraction",
-    "off_bottom_fraction",
-    "peak_lateral",
-    "rms_top_torque",
-    "peak_top_torque",
-    "mean_wob_last_half",
-    "mean_bit_speed_last_half",
-    "max_table_speed_deviation",
-    "wall_contact_fraction",
-)
-COUNT_METRICS = ("n_impacts", "n_lift_offs")
+FLOAT_METRICS = _schema.SUMMARY_FLOATS
+COUNT_METRICS = _schema.SUMMARY_COUNTS
 #: The per-case summary metrics (``docs/model.md``, "Outputs").
 SUMMARY_METRICS = FLOAT_METRICS + COUNT_METRICS
-# Further columns of the batch engine (``_drillcore.pyi``).
-_FLOAT_EXTRAS = ("f_bar", "t_reached")
-_COUNT_EXTRAS = ("n_touch_downs", "n_contact_mode_changes", "final_layer")
+# Further columns of the batch engine (``_drillcore.pyi``), named by the core.
+_FLOAT_EXTRAS = tuple(n for n in _schema.BATCH_FLOATS if n not in FLOAT_METRICS)
+_BATCH_COUNTS = tuple(n for n in _schema.BATCH_COUNTS if n not in COUNT_METRICS)
 _SOLVER_COUNTS = ("n_rhs", "n_accepted", "n_rejected", "n_events", "frictionless_fallbacks")
+_COUNT_EXTRAS = tuple(n for n in _BATCH_COUNTS if n not in _SOLVER_COUNTS)
 
 #: Signals that can be kept as decimated time series (``_drillcore.simulate_batch``).
-SERIES_SIGNALS = (
-    "bit_speed",
-    "table_speed",
-    "wob",
-    "top_torque",
-    "lateral_r",
-    "x",
-    "contact_mode",
-)
+SERIES_SIGNALS = _schema.SERIES_SIGNALS
 _SERIES_T_KEY = b"drillstring.series_t"
 
 _SPEC_FILE = "study.toml"
@@ -232,8 +221,13 @@ class Study:
                     f"{where}: key {shorten(repr(key))} must be a string", field=where, value=key
                 )
             flat = _flat_key(key)
-            if not isinstance(core.get(flat), float):
-                numeric_keys = [k for k, v in core.items() if isinstance(v, float)]
+            value = core.get(flat)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                numeric_keys = [
+                    k
+                    for k, v in core.items()
+                    if isinstance(v, (int, float)) and not isinstance(v, bool)
+                ]
                 raise ConfigError(
                     f"{where}.{key}: {flat!r} is not a numeric configuration key; allowed: "
                     + ", ".join(numeric_keys),
@@ -875,34 +869,6 @@ def _make_dir(out_dir: Path) -> None:
         raise StudyError(f"the output directory {shorten(str(out_dir))} is not a directory")
 
 
-class _Progress:
-    """tqdm when installed, else a counter on stderr."""
-
-    def __init__(self, total: int, enabled: bool, desc: str) -> None:
-        self.total, self.done, self.enabled, self.bar = total, 0, enabled, None
-        if not enabled:
-            return
-        try:
-            from tqdm.auto import tqdm
-        except ImportError:
-            self.desc = desc
-            return
-        self.bar = tqdm(total=total, desc=desc, unit="case", dynamic_ncols=True)
-
-    def update(self, n: int) -> None:
-        self.done += n
-        if self.bar is not None:
-            self.bar.update(n)
-        elif self.enabled:
-            print(f"\r{self.desc}: {self.done}/{self.total} cases", end="", file=sys.stderr)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-        elif self.enabled:
-            print(file=sys.stderr)
-
-
 def run_study(
     study: Study,
     out_dir: str | Path,
@@ -933,7 +899,8 @@ def run_study(
         Run the chunks as tasks (:func:`run_chunk`) on the cluster; the results come back to
         this process, which writes them. Without it, chunks run here one after another.
     progress : bool
-        Show a progress bar (tqdm if installed, else a counter on stderr).
+        Report progress on stderr (:class:`~drillstring.progress.Progress`: a bar or counter
+        in a terminal or Jupyter, one line per chunk in a log file).
     on_chunk : callable, optional
         Called with a :class:`ChunkDone` after each chunk is on disk or found complete
         (monitoring; an exception raised there stops the run like Ctrl-C would).
@@ -965,7 +932,7 @@ def _run_locked(
     fingerprint = _prepare(study, out_dir)
     report = StudyReport(out_dir=out_dir, n_cases=study.n_cases, n_chunks=study.n_chunks)
     todo = []
-    bar = _Progress(study.n_cases, progress, desc=out_dir.name or "study")
+    bar = Progress(study.n_cases, desc=out_dir.name or "study", enabled=progress)
     try:
         for chunk in range(study.n_chunks):
             path = chunk_path(out_dir, chunk)

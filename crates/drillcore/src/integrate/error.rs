@@ -5,6 +5,7 @@ use thiserror::Error;
 
 /// Why an integration could not start or could not finish.
 #[derive(Clone, Debug, Error, PartialEq)]
+#[non_exhaustive]
 pub enum SolveError {
     /// An option is outside its allowed range.
     #[error("invalid option `{name}` = {value}: must be {allowed}")]
@@ -46,6 +47,12 @@ pub enum SolveError {
         /// Time of the last finite state.
         t: f64,
     },
+    /// A stop was requested through [`Options::cancel`](crate::integrate::Options::cancel).
+    #[error("interrupted at t = {t}")]
+    Interrupted {
+        /// Time reached.
+        t: f64,
+    },
     /// The step size fell below the floor (`Options::min_step`, or 10 ulp of `t`).
     #[error("step size {h:e} too small at t = {t}")]
     StepSizeTooSmall {
@@ -80,6 +87,7 @@ impl SolveError {
     pub fn time(&self) -> Option<f64> {
         match *self {
             SolveError::NonFinite { t }
+            | SolveError::Interrupted { t }
             | SolveError::StepSizeTooSmall { t, .. }
             | SolveError::TooManySteps { t, .. }
             | SolveError::EventAccumulation { t, .. } => Some(t),

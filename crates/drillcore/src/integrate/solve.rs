@@ -3,6 +3,7 @@
 
 use nalgebra::SVector;
 
+use super::cancel::Cancel;
 use super::dopri5::Dopri5;
 use super::error::SolveError;
 use super::events::{self, EventScratch, Guard};
@@ -10,6 +11,7 @@ use super::system::{Jump, System};
 
 /// Integration options. Every field states its valid range; [`Options::validate`] checks them.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct Options<const N: usize> {
     /// Relative tolerance per component, `> 0` and finite.
     pub rtol: SVector<f64, N>,
@@ -36,6 +38,8 @@ pub struct Options<const N: usize> {
     pub zeno_window: f64,
     /// Run Hairer's stiffness test every this many accepted steps, `0` = never.
     pub stiffness_check: usize,
+    /// A flag that stops the integration at its next step ([`SolveError::Interrupted`]).
+    pub cancel: Option<Cancel>,
 }
 
 impl<const N: usize> Options<N> {
@@ -53,10 +57,20 @@ impl<const N: usize> Options<N> {
             zeno_events: 100,
             zeno_window: 1e-6,
             stiffness_check: 1000,
+            cancel: None,
         }
     }
 
     /// Checks every field against its documented range.
+    ///
+    /// ```
+    /// use drillcore::integrate::{Options, SolveError};
+    ///
+    /// let mut opts = Options::<2>::new(1e-8, 1e-10);
+    /// assert!(opts.validate().is_ok());
+    /// opts.max_steps = 0;
+    /// assert!(matches!(opts.validate(), Err(SolveError::InvalidOption { name: "max_steps", .. })));
+    /// ```
     pub fn validate(&self) -> Result<(), SolveError> {
         let bad = |name, value, allowed| {
             Err(SolveError::InvalidOption {
@@ -99,6 +113,7 @@ impl<const N: usize> Options<N> {
 
 /// Integration counters.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct Stats {
     /// Evaluations of the right-hand side.
     pub n_rhs: usize,
@@ -114,6 +129,7 @@ pub struct Stats {
 
 /// One handled event.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct EventHit {
     /// Time of the crossing.
     pub t: f64,
@@ -137,6 +153,7 @@ pub enum Termination {
 
 /// The result of [`solve`].
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct Outcome<const N: usize> {
     /// Final time.
     pub t: f64,
@@ -152,6 +169,7 @@ pub struct Outcome<const N: usize> {
 
 /// Outputs at requested times collected by [`solve_dense`].
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct Solution<const N: usize> {
     /// Output times (those reached).
     pub t: Vec<f64>,
@@ -247,6 +265,9 @@ pub fn solve<const N: usize, S: System<N>>(
     sys.events(t0, &y0, &mut scratch.g_prev);
 
     while stepper.t < t_end {
+        if opts.cancel.is_some_and(|c| c.requested()) {
+            return Err(SolveError::Interrupted { t: stepper.t });
+        }
         stepper.step(sys, t_end, opts)?;
         if n_events > 0 {
             sys.events(stepper.t, &stepper.y, &mut scratch.g_end);

@@ -10,57 +10,65 @@
 //! * [`formation`]: homogeneous and layered formations (interfaces along depth);
 //! * [`drive`]: motor voltage laws ([`Controller`], Eq. 21);
 //! * [`observer`]: Eq. 21 on the estimate of a surface-measurement observer, in the loop;
+//! * [`contact`]: the collar/wall contact modes and the matrices shared by rhs and wall;
 //! * [`rhs`]: the equations of motion (Eqs. 1–6) as a pure function [`accelerations`];
 //! * [`wall`]: the impact map (Eqs. 15–17) and sustained-contact mode selection;
-//! * [`simulate`](mod@simulate): the hybrid system (events, jumps), outputs, event log and summary.
+//! * [`hybrid`]: the hybrid system (modes, event functions, jump maps);
+//! * [`log`]: the event log; [`outputs`]: stored outputs and derived signals;
+//!   [`summary`]: the run summary;
+//! * [`simulate`](mod@simulate): whole runs, summary-only runs, the public-order derivative.
 //!
 //! Every modelling decision and reading of the paper is recorded in `docs/model.md`.
 
 pub mod bit;
+pub mod contact;
 pub mod drive;
 pub mod formation;
+pub mod hybrid;
+pub mod log;
 pub mod observer;
+pub mod outputs;
 pub mod params;
 pub mod rhs;
 pub mod simulate;
 pub mod state;
+pub mod summary;
 pub mod wall;
 
 use thiserror::Error;
 
-use crate::integrate::SolveError;
+use crate::config::{ConfigError, RunConfig};
+use crate::integrate::{Cancel, SolveError};
 
 pub use bit::TobModel;
+pub use contact::WallContact;
 pub use drive::{Controller, TABLE1_GAINS};
 pub use formation::{Formation, Interface, Layer};
+pub use hybrid::Drillstring;
+pub use log::{ContactMode, EventCounts, ModelEvent};
 pub use observer::{
     simulate_observed, simulate_observed_formation, ObservedDrillstring, ObserverController,
     ObserverError, ObserverStart,
 };
-pub use params::{CriticalFrequencies, Derived, Params};
+pub use outputs::{output_times, Signals, Simulation};
+pub use params::{CriticalFrequencies, Derived, DragLength, Params};
 pub use rhs::{
     accelerations, accelerations_into, collar_kinetic_energy, total_energy, Forces, Rates,
-    WallContact,
 };
 pub use simulate::{
-    derivative, simulate, simulate_formation, simulate_summary, ContactMode, ModelEvent,
-    RunSummary, Signals, Simulation, Summary,
+    derivative, derivative_with, simulate, simulate_formation, simulate_summary,
+    simulate_summary_with,
 };
 pub use state::{to_internal, to_public, State, PUBLIC_NAMES};
+pub use summary::{RunSummary, Sample, Summary, SummaryAccumulator, STICK_SPEED};
 
 /// Errors of the drillstring model.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum ModelError {
-    /// A [`Params`] field is outside its allowed range.
-    #[error("invalid parameter `{field}` = {value}: must be {allowed}")]
-    InvalidParameter {
-        /// Field name, as spelled in [`Params`].
-        field: &'static str,
-        /// The rejected value.
-        value: f64,
-        /// The allowed range, in words.
-        allowed: &'static str,
-    },
+    /// A [`Params`] field is outside its allowed range, or the parameters are inconsistent
+    /// (the checks of the configuration schema, [`crate::config::check_params`]).
+    #[error(transparent)]
+    InvalidConfig(#[from] ConfigError),
     /// A [`ModelOptions`] field is outside its allowed range.
     #[error("invalid option `{field}` = {value}: must be {allowed}")]
     InvalidOption {
@@ -81,7 +89,7 @@ pub enum ModelError {
         /// The rejected value.
         value: f64,
         /// The allowed range, in words.
-        allowed: &'static str,
+        allowed: String,
     },
     /// An observer matrix or gain of [`ObserverController`] is rejected.
     #[error(transparent)]
@@ -102,11 +110,11 @@ impl ModelError {
 
     /// A short machine-readable name: `invalid_config` for parameters, options and layers;
     /// for integration failures `step_size_too_small`, `too_many_steps`,
-    /// `event_accumulation`, `non_finite` or `invalid_input`.
+    /// `event_accumulation`, `non_finite`, `interrupted` or `invalid_input`.
     pub fn kind(&self) -> &'static str {
         use crate::integrate::SolveError as S;
         match self {
-            ModelError::InvalidParameter { .. }
+            ModelError::InvalidConfig(_)
             | ModelError::InvalidOption { .. }
             | ModelError::InvalidLayer { .. }
             | ModelError::InvalidObserver(_) => "invalid_config",
@@ -114,6 +122,7 @@ impl ModelError {
             ModelError::Solve(S::TooManySteps { .. }) => "too_many_steps",
             ModelError::Solve(S::EventAccumulation { .. }) => "event_accumulation",
             ModelError::Solve(S::NonFinite { .. }) => "non_finite",
+            ModelError::Solve(S::Interrupted { .. }) => "interrupted",
             ModelError::Solve(_) => "invalid_input",
         }
     }
@@ -171,7 +180,7 @@ impl Default for ContactOptions {
     }
 }
 
-/// Initial state (MODEL-NOTES): rotating at ω_d in steady state off bottom, bit placed on
+/// Initial state (docs/model.md): rotating at ω_d in steady state off bottom, bit placed on
 /// bottom with WOB = F_0 at t = 0, a small lateral offset at rest.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct InitialConditions {
@@ -198,8 +207,10 @@ impl Default for InitialConditions {
 pub struct ModelOptions {
     /// Motor voltage law. Default [`Controller::OpenLoop`].
     pub controller: Controller,
-    /// Reading of Eq. 11. Default [`TobModel::RadiusScaled`].
+    /// Reading of Eq. 11 (the friction arm). Default [`TobModel::RadiusScaled`].
     pub tob_model: TobModel,
+    /// Reading of (A.6): the collar length of the drag c_h. Default [`DragLength::Diameter`].
+    pub drag_length: DragLength,
     /// Wall model. Default [`WallModel::Impact`].
     pub wall_model: WallModel,
     /// Include the moment of the elastic bending force about the mass centre,
@@ -215,7 +226,7 @@ pub struct ModelOptions {
     pub initial: InitialConditions,
     /// End time, s (> 0). Default 30.
     pub t_end: f64,
-    /// Output grid spacing, s (> 0). Default 1e-2.
+    /// Output grid spacing, s (> 0). Default 1e-3.
     pub output_dt: f64,
     /// Relative tolerance. Default 1e-6.
     pub rtol: f64,
@@ -227,26 +238,15 @@ pub struct ModelOptions {
     pub event_samples: usize,
     /// Step budget. Default 10 000 000.
     pub max_steps: usize,
+    /// A flag that stops the run at its next step (the outputs so far are kept and the
+    /// failure is `interrupted`). Default none.
+    pub cancel: Option<Cancel>,
 }
 
 impl Default for ModelOptions {
+    /// The options of [`RunConfig::default`] (the one place defaults are written).
     fn default() -> Self {
-        Self {
-            controller: Controller::OpenLoop,
-            tob_model: TobModel::RadiusScaled,
-            wall_model: WallModel::Impact,
-            elastic_moment: true,
-            bit_contact: true,
-            contact: ContactOptions::default(),
-            initial: InitialConditions::default(),
-            t_end: 30.0,
-            output_dt: 1e-2,
-            rtol: 1e-6,
-            atol: 1e-9,
-            max_step: 0.05,
-            event_samples: 4,
-            max_steps: 10_000_000,
-        }
+        RunConfig::default().model_options()
     }
 }
 
@@ -286,6 +286,11 @@ impl ModelOptions {
         for (field, value, ok, allowed) in checks {
             if !value.is_finite() || !ok {
                 return Err(bad(field, value, allowed));
+            }
+        }
+        if let TobModel::Arm(a) = self.tob_model {
+            if !(a > 0.0 && a.is_finite()) {
+                return Err(bad("friction_arm", a, "> 0 (m)"));
             }
         }
         let c = &self.contact;
@@ -337,7 +342,7 @@ pub struct Model {
     pub options: ModelOptions,
     /// F̄ = k_a x(0) + F_0 (Eq. 8), N.
     pub f_bar: f64,
-    /// Friction lever of Eq. 11 under the chosen [`TobModel`] (μ r_h or μ).
+    /// Friction lever of Eq. 11 under the chosen [`TobModel`] (μ times the friction arm).
     pub friction_lever: f64,
     /// Whether n_b = 1 (sin(n_b φ) = sin φ is shared).
     pub n_b_is_one: bool,
@@ -385,13 +390,15 @@ impl Model {
     }
 
     /// The model of `params` with its Appendix A quantities `derived`, `options` and F̄; the
-    /// constants the right-hand side reads are computed here (also after a layer change).
+    /// constants the right-hand side reads are computed here (also after a layer change),
+    /// c_h with the [`ModelOptions::drag_length`] reading of (A.6).
     pub(crate) fn with_derived(
         params: Params,
-        derived: Derived,
+        mut derived: Derived,
         options: ModelOptions,
         f_bar: f64,
     ) -> Self {
+        derived.c_h = Derived::hydrodynamic_damping(&params, options.drag_length);
         Self {
             params,
             derived,
@@ -403,7 +410,7 @@ impl Model {
         }
     }
 
-    /// The initial internal state (MODEL-NOTES): φ̇ = φ̇_rt = ω_d, φ − φ_rt = −c_v ω_d / k_T,
+    /// The initial internal state (docs/model.md): φ̇ = φ̇_rt = ω_d, φ − φ_rt = −c_v ω_d / k_T,
     /// I = (c_v + c_rt) ω_d / (n K_m), the lateral offset at rest, x(0) = s(φ(0)) + F_0 / k_c,
     /// ẋ(0) = 0.
     pub fn initial_state(&self) -> State {

@@ -39,11 +39,13 @@ use thiserror::Error;
 
 use crate::integrate::{self, Direction, Jump, System};
 
-use super::rhs::{accelerations, WallContact};
-use super::simulate::{
-    integrator_options, output_times, record_observed, Drillstring, Simulation, SummaryAccumulator,
-};
+use super::contact::WallContact;
+use super::hybrid::Drillstring;
+use super::outputs::{output_times, record_observed, Simulation};
+use super::rhs::accelerations;
+use super::simulate::integrator_options;
 use super::state::{idx, State};
+use super::summary::SummaryAccumulator;
 use super::{Controller, Formation, Model, ModelError, ModelOptions, Params};
 
 /// Number of model states (the first components of [`ObservedState`]).
@@ -455,6 +457,9 @@ pub fn simulate_observed_formation(
     sim.events = std::mem::take(&mut sys.inner.log);
     sim.frictionless_fallbacks = sys.inner.frictionless_fallbacks;
     sim.summary = acc.finish(&sys.inner.counts);
+    sim.failure = sim
+        .failure
+        .or_else(|| super::simulate::non_finite(&sim.summary, acc.t_last));
     Ok(sim)
 }
 
