@@ -12,6 +12,7 @@ nav:
   - Configuration: configuration.md
   - Tutorials: notebooks.md
   - Studies and safe maps: studies.md
+  - Limits and failure modes: limits.md
   - The model: model.md
   - The integrator: integrator.md
   - Performance: performance.md
