@@ -9,14 +9,17 @@ no hang (simulations and the command line run in a sandbox worker with a memory 
 timeout, :mod:`sandbox`), no traceback on stderr, exit codes 0/2/3 only, and every rejection
 names a key (``.field``, or the key or file in the message).
 
-Outcomes that belong to the configuration and binding layer, which the lead is rewriting
-(issue 13, lead's part), are counted as hypothesis events (``--hypothesis-show-statistics``)
-instead of failing: integers beyond float range and deeply nested values in API dicts
-(``OverflowError``/``RecursionError`` in ``config.py``/``params.py``), megabyte values echoed
-in their messages, and in the core the unbudgeted output grid, unbounded ``event_samples`` /
-``max_steps`` / ``max_step``, panics and non-finite summaries reported as ``ok``. Set
-``DRILLSTRING_FUZZ_STRICT=1`` to fail on them too (and to run the simulations that would hit
-them), and ``DRILLSTRING_FUZZ_EXAMPLES=N`` for N examples per property (default 200).
+Outcomes that belong to the configuration and binding layer (issue 13, the lead's part) are
+counted as hypothesis events (``--hypothesis-show-statistics``) instead of failing. Still seen
+on this branch: ``drillstring.loads`` parses with ``tomllib`` directly, so deep arrays raise
+``RecursionError`` and integers of over 4300 digits ``ValueError`` (``tomlio.parse_toml`` is the
+hardened path), and ``solver.max_step`` has no minimum relative to ``t_end`` (a tiny one runs
+until ``max_steps``; such runs are skipped). Classes the layer has fixed since (integers beyond
+float range, deeply nested values, megabyte values echoed, the output grid, event_samples,
+panics, non-finite summaries reported as ``ok``) are still recognised, so that a regression is
+counted. Set ``DRILLSTRING_FUZZ_STRICT=1`` to fail on all of them (and to run the skipped
+simulations), ``DRILLSTRING_FUZZ_EXAMPLES=N`` for N examples per property (default 200) and
+``DRILLSTRING_FUZZ_LOG=<file>`` to record the first input of each class.
 """
 
 from __future__ import annotations
