@@ -9,17 +9,14 @@ no hang (simulations and the command line run in a sandbox worker with a memory 
 timeout, :mod:`sandbox`), no traceback on stderr, exit codes 0/2/3 only, and every rejection
 names a key (``.field``, or the key or file in the message).
 
-Outcomes that belong to the configuration and binding layer (issue 13, the lead's part) are
-counted as hypothesis events (``--hypothesis-show-statistics``) instead of failing. Still seen
-on this branch: ``drillstring.loads`` parses with ``tomllib`` directly, so deep arrays raise
-``RecursionError`` and integers of over 4300 digits ``ValueError`` (``tomlio.parse_toml`` is the
-hardened path), and ``solver.max_step`` has no minimum relative to ``t_end`` (a tiny one runs
-until ``max_steps``; such runs are skipped). Classes the layer has fixed since (integers beyond
-float range, deeply nested values, megabyte values echoed, the output grid, event_samples,
-panics, non-finite summaries reported as ``ok``) are still recognised, so that a regression is
-counted. Set ``DRILLSTRING_FUZZ_STRICT=1`` to fail on all of them (and to run the skipped
-simulations), ``DRILLSTRING_FUZZ_EXAMPLES=N`` for N examples per property (default 200) and
-``DRILLSTRING_FUZZ_LOG=<file>`` to record the first input of each class.
+Two outcomes belong to the configuration layer (issue 13, the lead's part) and are counted as
+hypothesis events (``--hypothesis-show-statistics``) instead of failing: ``drillstring.loads``
+parses with ``tomllib`` directly, so deep arrays raise ``RecursionError`` and integers of over
+4300 digits ``ValueError`` (``tomlio.parse_toml`` is the hardened path files take), and
+``solver.max_step`` has no minimum relative to ``t_end`` (a tiny one runs until ``max_steps``:
+such simulations are skipped). Set ``DRILLSTRING_FUZZ_STRICT=1`` to fail on them (and run the
+skipped simulations), ``DRILLSTRING_FUZZ_EXAMPLES=N`` for N examples per property (default 200)
+and ``DRILLSTRING_FUZZ_LOG=<file>`` to record the first input of each.
 """
 
 from __future__ import annotations
@@ -51,7 +48,6 @@ FUZZ = settings(
 )  # fmt: skip
 T_END = 0.05  # s: every simulation is this short
 MAX_STEPS = 100_000
-LEAD_FILES = ("config.py", "params.py")  # the configuration layer being rewritten
 MAX_MESSAGE = 1000
 
 BASE = ds.Config.paper().to_dict()
@@ -215,11 +211,7 @@ config_dicts = st.lists(section_entry(), max_size=6).map(dict)
 def check_rejection(exc: ConfigError, keys: list[str], text: str | None = None) -> None:
     """A rejection names a key of the input (its first segment) or, for text, a location."""
     message = str(exc)
-    if len(message) > MAX_MESSAGE:
-        if origin(exc) in LEAD_FILES:
-            lead(f"a message of more than {MAX_MESSAGE} characters from {origin(exc)}")
-        else:
-            raise AssertionError(f"a {len(message)}-character message: {message[:200]}")
+    assert len(message) <= MAX_MESSAGE, f"a {len(message)}-character message: {message[:200]}"
     field = exc.field
     if field is not None:  # "" is a key too
         assert names_a_key(str(field), keys), (field, keys)
@@ -245,12 +237,6 @@ def construct(data: dict) -> ds.Config | None:
         check_rejection(exc, [str(k) for k in data])
         event(f"rejected: {type(exc).__name__}")
         return None
-    except (OverflowError, RecursionError, ValueError) as exc:
-        # float(10**400), repr() of a value nested 1000 deep or of a 5000-digit integer
-        if origin(exc) in LEAD_FILES:
-            lead(f"{type(exc).__name__} in Config.from_dict ({origin(exc)})")
-            return None
-        raise AssertionError(f"{type(exc).__name__} instead of a ConfigError") from exc
     except (KeyboardInterrupt, SystemExit):
         raise
     except BaseException as exc:  # a panic, a TypeError, ...
@@ -269,10 +255,8 @@ def lead_class_of(data: dict) -> str | None:
     run, solver = data.get("run", {}), data.get("solver", {})
     t_end = min(_number(run.get("t_end", 30.0)), T_END)
     dt = min(_number(run.get("dt", 1e-3)), t_end)
-    if t_end / dt > 1e6:
-        return "output grid not budgeted (t_end / dt > 1e6)"
-    if _number(solver.get("event_samples", 4)) > 1e4:
-        return "event_samples unbounded"
+    if t_end / dt > 1e7:  # over run.max_samples: the core must refuse it (not skipped)
+        event("an output grid over the budget")
     max_step = _number(solver.get("max_step", 1.0))
     if _number(solver.get("max_steps", 1e7)) > 1e7 or t_end / max_step > 1e7:
         return "max_steps / max_step unbounded"
@@ -303,23 +287,17 @@ def check_simulation(sandbox: Sandbox, data: dict) -> None:
     elif outcome.status == "ran":
         if info["failure"] is None:
             bad = [k for k, v in info["summary"].items() if not math.isfinite(v)]
-            if bad:
-                lead(f"non-finite summary reported as ok ({bad[0]})")
-            else:
-                event("simulate: ok")
+            assert not bad, f"a non-finite summary reported as ok: {bad}"
+            event("simulate: ok")
         else:
             failure = info["failure"]
             assert failure["kind"] and failure["message"], failure
             assert failure["t"] is None or math.isfinite(failure["t"]), failure
             event(f"simulate: failed ({failure['kind']})")
-    elif outcome.status == "raised":
-        frames = info["message"]
-        if "PanicException" in info["type"] or any(f in frames for f in LEAD_FILES):
-            lead(f"{info['type']} in simulate")
-        else:
-            raise AssertionError(f"simulate raised {info['type']}:\n{frames}")
+    elif outcome.status == "raised":  # a panic or another exception instead of an error
+        raise AssertionError(f"simulate raised {info['type']}:\n{info['message']}")
     else:  # died (an abort) or timeout (a hang)
-        lead(f"simulate {outcome.status} {info}")
+        raise AssertionError(f"simulate {outcome.status}: {info}")
 
 
 # --- properties ---------------------------------------------------------------------------------
@@ -434,7 +412,7 @@ def test_toml_text_through_loads(data):
         event("loads: rejected")
     except (RecursionError, ValueError, OverflowError) as exc:
         frames = "".join(traceback.format_tb(exc.__traceback__))
-        if origin(exc) in LEAD_FILES or "tomllib" in frames:
+        if "tomllib" in frames:
             lead(f"loads: {type(exc).__name__} ({origin(exc)})")
         else:
             raise
@@ -493,13 +471,8 @@ def test_toml_file_through_the_command_line(sandbox, data):
     finally:
         os.unlink(path)
     note(f"cli: {outcome.status} {str(outcome.info)[:1500]}")
-    if outcome.status != "cli":
-        lead(f"command line {outcome.status} {outcome.info}")
-        return
+    assert outcome.status == "cli", (outcome.status, outcome.info)  # no abort, no hang
     code, err = outcome.info["code"], outcome.info["stderr"]
-    if code == 1 and "PanicException" in err:
-        lead("a panic in the command line (exit 1)")
-        return
     assert code in (0, 2, 3), (code, err[:2000])
     assert "Traceback" not in err and "panicked" not in err, err[:2000]
     event(f"cli: exit {code}")
