@@ -4,9 +4,8 @@
 
 use drillcore::batch::{
     run_overrides, series_times, CaseFailure, CaseFormations, CaseResult, Overrides, SeriesSpec,
-    Signal,
 };
-use drillcore::config::{ConfigError, Value};
+use drillcore::config::ConfigError;
 use drillcore::model::formation::{LayerTemplate, LAYER_FIELDS};
 use drillcore::model::ModelError;
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
@@ -103,57 +102,15 @@ pub fn config_formation(d: &Bound<'_, PyDict>) -> PyResult<Vec<LayerTemplate>> {
         .unwrap_or_default())
 }
 
-/// The `formation` argument: a list of per-layer dicts (the same layers for every case) or a
-/// dict of arrays.
+/// The `formation` argument: a dict of arrays, `(n_cases, n_layers)` or `(n_layers,)` (the
+/// same layers for every case).
 fn formation_arg(arg: &Bound<'_, PyAny>) -> PyResult<(CaseFormations, Option<usize>)> {
     let py = arg.py();
-    if let Ok(list) = arg.cast::<PyList>() {
-        let mut cols: Vec<(String, Vec<f64>)> = Vec::new();
-        for (k, layer) in list.iter().enumerate() {
-            let layer = layer.cast::<PyDict>().map_err(|_| {
-                let e = ConfigError::type_error(
-                    "formation",
-                    format!("formation[{k}] must be a dict of layer fields"),
-                    "a list of dicts",
-                );
-                config_err(py, &e)
-            })?;
-            for (name, v) in table(layer, 1)? {
-                let x = v.as_f64().ok_or_else(|| {
-                    let key = format!("formation.{name}");
-                    let e = ConfigError::type_error(
-                        &key,
-                        format!("formation[{k}].{name} must be a number"),
-                        "a real number",
-                    );
-                    config_err(py, &e)
-                })?;
-                match cols.iter_mut().find(|(n, _)| *n == name) {
-                    Some((_, c)) => c.resize(k, f64::NAN),
-                    None => cols.push((name.clone(), vec![f64::NAN; k])),
-                }
-                cols.iter_mut()
-                    .find(|(n, _)| *n == name)
-                    .expect("pushed")
-                    .1
-                    .push(x);
-            }
-        }
-        let d = PyDict::new(py);
-        for (name, mut c) in cols {
-            c.resize(list.len(), f64::NAN);
-            d.set_item(name, c)?;
-        }
-        if !d.contains("thickness")? {
-            d.set_item("thickness", vec![f64::NAN; list.len()])?;
-        }
-        return Ok(formation_columns(&d, "")?.expect("thickness given"));
-    }
     let d = arg.cast::<PyDict>().map_err(|_| {
         let e = ConfigError::type_error(
             "formation",
-            "formation must be None, a list of layer dicts or a dict of arrays".into(),
-            "None, list[dict] or dict[str, ndarray]",
+            "formation must be None or a dict of arrays".into(),
+            "None or dict[str, ndarray]",
         );
         config_err(py, &e)
     })?;
@@ -237,56 +194,9 @@ pub fn simulate_batch<'py>(
     Ok(out)
 }
 
-/// The `series` argument: `{"signals": [names], "every": k}`.
+/// The `series` argument: `{"signals": [names], "every": k}` ([`SeriesSpec::from_table`]).
 fn read_series(d: &Bound<'_, PyDict>, ov: &Overrides) -> PyResult<SeriesSpec> {
-    let py = d.py();
-    let err = |key: &str, message: String, allowed: &str| {
-        config_err(py, &ConfigError::value(key, message, allowed))
-    };
-    let allowed = Signal::ALL.map(Signal::name).join(", ");
-    let mut spec = SeriesSpec {
-        every: 1,
-        signals: Vec::new(),
-    };
-    for (key, v) in table(d, 1)? {
-        match (key.as_str(), v) {
-            ("every", Value::Int(k)) if k >= 1 => spec.every = k as usize,
-            ("every", v) => {
-                let message = format!("series.every = {} must be an integer >= 1", v.repr());
-                return Err(err("series.every", message, "integer >= 1"));
-            }
-            ("signals", Value::List(names)) => {
-                for name in names {
-                    let found = match &name {
-                        Value::Text(s) => Signal::from_name(s),
-                        _ => None,
-                    };
-                    let message =
-                        format!("unknown series signal {}; allowed: {allowed}", name.repr());
-                    spec.signals
-                        .push(found.ok_or_else(|| err("series.signals", message, &allowed))?);
-                }
-            }
-            ("signals", _) => {
-                let message = "series.signals must be a list of signal names".to_string();
-                return Err(err("series.signals", message, &allowed));
-            }
-            (other, _) => {
-                let message = format!("unknown series key {other:?}; allowed: signals, every");
-                return Err(err(&format!("series.{other}"), message, "signals, every"));
-            }
-        }
-    }
-    if ov.keys().iter().any(|k| k == "run.t_end" || k == "run.dt") {
-        let message =
-            "series needs one time grid: run.t_end and run.dt cannot be overridden per case";
-        return Err(err(
-            "series",
-            message.into(),
-            "no run.t_end / run.dt overrides",
-        ));
-    }
-    Ok(spec)
+    SeriesSpec::from_table(&table(d, 1)?, ov).map_err(|e| config_err(d.py(), &e))
 }
 
 fn columns_of<'py>(py: Python<'py>, results: &[CaseResult]) -> PyResult<Bound<'py, PyDict>> {

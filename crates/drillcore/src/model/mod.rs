@@ -37,8 +37,8 @@ pub mod wall;
 
 use thiserror::Error;
 
-use crate::config::{ConfigError, RunConfig};
-use crate::integrate::{Cancel, SolveError};
+use crate::input::ConfigError;
+use crate::integrate::{Cancel, Options, SolveError};
 
 pub use bit::TobModel;
 pub use contact::WallContact;
@@ -66,7 +66,7 @@ pub use summary::{RunSummary, Sample, Summary, SummaryAccumulator, STICK_SPEED};
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum ModelError {
     /// A [`Params`] field is outside its allowed range, or the parameters are inconsistent
-    /// (the checks of the configuration schema, [`crate::config::check_params`]).
+    /// (the checks of the configuration schema, `crate::config::check_params`).
     #[error(transparent)]
     InvalidConfig(#[from] ConfigError),
     /// A [`ModelOptions`] field is outside its allowed range.
@@ -106,6 +106,43 @@ impl ModelError {
             ModelError::Solve(e) => e.time(),
             _ => None,
         }
+    }
+
+    /// This error as a configuration error naming the key as the configuration spells it
+    /// (`params.k_c`, `formation.k_c[1]`, `observer.A`); `None` for an integration failure.
+    pub fn config_error(&self) -> Option<ConfigError> {
+        Some(match self {
+            ModelError::InvalidConfig(c) => c.clone(),
+            ModelError::InvalidOption {
+                field,
+                value,
+                allowed,
+            } => ConfigError::out_of_range(field, *value, allowed.to_string(), None),
+            ModelError::InvalidLayer {
+                layer,
+                field,
+                value,
+                allowed,
+            } => {
+                let key = format!("formation.{field}[{layer}]");
+                let mut c = ConfigError::out_of_range(&key, *value, allowed.clone(), None);
+                c.message = c.message.replacen(
+                    " is out of range",
+                    &format!(" is out of range (formation layer {layer})"),
+                    1,
+                );
+                c
+            }
+            ModelError::InvalidObserver(o) => {
+                let key = format!("observer.{}", o.name());
+                let mut c = ConfigError::value(&key, o.to_string(), "see the message");
+                if let ObserverError::NonFinite { value, .. } = *o {
+                    c.number = Some(value);
+                }
+                c
+            }
+            ModelError::Solve(_) => return None,
+        })
     }
 
     /// A short machine-readable name: `invalid_config` for parameters, options and layers;
@@ -243,14 +280,22 @@ pub struct ModelOptions {
     pub cancel: Option<Cancel>,
 }
 
-impl Default for ModelOptions {
-    /// The options of [`RunConfig::default`] (the one place defaults are written).
-    fn default() -> Self {
-        RunConfig::default().model_options()
-    }
-}
-
 impl ModelOptions {
+    /// The integrator options of a run with these options, for the drillstring or a system
+    /// that wraps it with more states (the observer loop).
+    pub fn integrator_options<const N: usize>(&self) -> Options<N> {
+        let mut iopts = Options::<N>::new(self.rtol, self.atol);
+        iopts.max_step = self.max_step;
+        iopts.event_samples = self.event_samples;
+        iopts.max_steps = self.max_steps;
+        iopts.cancel = self.cancel;
+        // Ordinary event bursts (wall hit + mode change at one instant) are not accumulation;
+        // a genuine Zeno sequence is caught by the chatter logic long before this.
+        iopts.zeno_events = 1000;
+        iopts.zeno_window = 1e-6;
+        iopts
+    }
+
     /// Checks the options (the controller gains, tolerances, times and contact settings).
     pub fn validate(&self, p: &Params) -> Result<(), ModelError> {
         fn bad(field: &'static str, value: f64, allowed: &'static str) -> ModelError {

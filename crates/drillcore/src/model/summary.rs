@@ -60,6 +60,24 @@ impl Summary {
         ]
     }
 
+    /// The SI unit of each metric, in the order of [`Summary::floats`] then
+    /// [`Summary::counts`] (empty for fractions and counts).
+    pub const UNITS: [(&'static str, &'static str); 13] = [
+        ("peak_bit_speed", "rad/s"),
+        ("min_bit_speed", "rad/s"),
+        ("stick_fraction", ""),
+        ("off_bottom_fraction", ""),
+        ("peak_lateral", "m"),
+        ("rms_top_torque", "N m"),
+        ("peak_top_torque", "N m"),
+        ("mean_wob_last_half", "N"),
+        ("mean_bit_speed_last_half", "rad/s"),
+        ("max_table_speed_deviation", "rad/s"),
+        ("wall_contact_fraction", ""),
+        ("n_impacts", ""),
+        ("n_lift_offs", ""),
+    ];
+
     /// The first float metric that is not finite, if any (a run that produced one has
     /// failed, whatever the integrator said).
     pub fn first_non_finite(&self) -> Option<&'static str> {
@@ -67,6 +85,13 @@ impl Summary {
             .into_iter()
             .find(|(_, v)| !v.is_finite())
             .map(|(name, _)| name)
+    }
+
+    /// A run whose summary has a non-finite metric has failed, whatever the integrator said:
+    /// `non_finite` at `t`, the last output time.
+    pub fn non_finite_failure(&self, t: f64) -> Option<ModelError> {
+        self.first_non_finite()
+            .map(|_| ModelError::Solve(crate::integrate::SolveError::NonFinite { t }))
     }
 
     /// The count metrics by name.
@@ -184,7 +209,7 @@ pub struct SummaryAccumulator {
     half: usize,
     omega_d: f64,
     n: usize,
-    pub(crate) t_last: f64,
+    t_last: f64,
     peak_bit_speed: f64,
     min_bit_speed: f64,
     n_stick: usize,
@@ -221,6 +246,11 @@ impl SummaryAccumulator {
             max_table_dev: 0.0,
             n_wall: 0,
         }
+    }
+
+    /// The time of the last sample pushed (0 before any), s.
+    pub fn t_last(&self) -> f64 {
+        self.t_last
     }
 
     /// Adds one output sample.
