@@ -210,9 +210,10 @@ def compare_controllers(
 def _status(res) -> str:
     if res.failure is None:
         return "ok"
-    return (
-        f"failed at t = {res.failure['t']:.6g} s: {res.failure['kind']}: {res.failure['message']}"
-    )
+    from .result import failure_time
+
+    f = res.failure
+    return f"failed {failure_time(f)}: {f['kind']}: {f['message']}"
 
 
 def _extra_metrics(res) -> dict[str, float]:

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -58,6 +57,7 @@ from ._schema import (
 )
 from .errors import ConfigError, ConfigTypeError
 from .params import Params, check_section
+from .tomlio import parse_toml, read_toml
 
 __all__ = [
     "CONTROLLER_KINDS",
@@ -351,25 +351,9 @@ class Config:
 
 
 def loads(text: str) -> Config:
-    """Parse a configuration from TOML text."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"not valid TOML: {exc}") from None
-    return Config.from_dict(data)
-
-
-def read_toml(path: Path, what: str) -> dict[str, Any]:
-    """The table of the TOML file ``path``; an unreadable file or invalid TOML is a
-    :class:`ConfigError` naming the file (``what`` says what it should hold)."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read {what} {str(path)!r}: {exc.strerror}") from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    """Parse a configuration from TOML text (:func:`drillstring.tomlio.parse_toml`: deep
+    nesting, huge integers and invalid TOML are :class:`ConfigError`)."""
+    return Config.from_dict(parse_toml(text))
 
 
 def load(path: str | Path) -> Config:

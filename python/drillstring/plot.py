@@ -168,7 +168,9 @@ def controller_label(config: Config) -> str:
 def _status(res: Result) -> str:
     if res.failure is None:
         return ""
-    return f" (FAILED at t = {res.failure['t']:.4g} s: {res.failure['kind']})"
+    from .result import failure_time
+
+    return f" (FAILED {failure_time(res.failure, digits=4)}: {res.failure['kind']})"
 
 
 # --- panels -------------------------------------------------------------------------------------
@@ -182,7 +184,7 @@ def _axes(ax: Axes | None) -> Axes:
 
 
 def _mark_failure(ax: Axes, res: Result) -> None:
-    if res.failure is not None:
+    if res.failure is not None and res.failure.get("t") is not None:
         ax.axvline(res.failure["t"], color="k", lw=1.0, ls="-.", label="integration failure")
 
 

@@ -277,7 +277,23 @@ impl SummaryAccumulator {
     /// NaN if no sample of the second half was reached (a run that failed early).
     pub fn finish(&self, counts: &EventCounts) -> Summary {
         if self.n == 0 {
-            return Summary::default();
+            // No sample was reached (a run that failed at once): nothing was measured.
+            let nan = f64::NAN;
+            return Summary {
+                peak_bit_speed: nan,
+                min_bit_speed: nan,
+                stick_fraction: nan,
+                off_bottom_fraction: nan,
+                n_impacts: counts.impacts,
+                n_lift_offs: counts.lift_offs,
+                peak_lateral: nan,
+                rms_top_torque: nan,
+                peak_top_torque: nan,
+                mean_wob_last_half: nan,
+                mean_bit_speed_last_half: nan,
+                max_table_speed_deviation: nan,
+                wall_contact_fraction: nan,
+            };
         }
         let nf = self.n as f64;
         let last = self.n_last as f64;
