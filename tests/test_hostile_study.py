@@ -403,7 +403,7 @@ def test_sigint_stops_a_study_cleanly_and_the_resume_is_exact(tmp_path):
 def test_sigint_stops_a_long_single_run_from_the_command_line_within_a_second(tmp_path):
     path = tmp_path / "long.toml"
     # About 18 s of computation (6 s per 1e5 s simulated at dt = 1 s).
-    path.write_text("[run]\nt_end = 3e5\ndt = 1.0\n[solver]\nmax_steps = 1000000000\n")
+    path.write_text("[run]\nt_end = 3e5\ndt = 1.0\n[solver]\nmax_steps = 100000000\n")
     proc = cli("simulate", str(path))
     time.sleep(2.5)  # imports done, integrating
     assert proc.poll() is None

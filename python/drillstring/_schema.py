@@ -66,7 +66,7 @@ FIELDS: tuple[dict[str, Any], ...] = (
     {'section': 'solver', 'name': 'atol', 'symbol': 'atol', 'unit': '', 'doc': 'absolute tolerance', 'hint': '', 'allowed': '> 0', 'used_by': None, 'default': 1e-09, 'range': (0.0, None, False, True), 'kind': 'real'},
     {'section': 'solver', 'name': 'max_step', 'symbol': 'h_max', 'unit': 's', 'doc': 'largest step', 'hint': '', 'allowed': '> 0 s', 'used_by': None, 'default': 0.05, 'range': (0.0, None, False, True), 'kind': 'real'},
     {'section': 'solver', 'name': 'event_samples', 'symbol': 'event_samples', 'unit': '', 'doc': 'interior points per step at which event functions are sampled', 'hint': '', 'allowed': 'an integer >= 1 and <= 64', 'used_by': None, 'default': 4, 'bounds': (1, 64), 'kind': 'integer'},
-    {'section': 'solver', 'name': 'max_steps', 'symbol': 'max_steps', 'unit': '', 'doc': 'step budget of the whole run', 'hint': '', 'allowed': 'an integer >= 1 and <= 1000000000', 'used_by': None, 'default': 10000000, 'bounds': (1, 1000000000), 'kind': 'integer'},
+    {'section': 'solver', 'name': 'max_steps', 'symbol': 'max_steps', 'unit': '', 'doc': 'step budget of the whole run (and of each case of a study)', 'hint': '', 'allowed': 'an integer >= 1 and <= 100000000', 'used_by': None, 'default': 10000000, 'bounds': (1, 100000000), 'kind': 'integer'},
     {'section': 'run', 'name': 't_end', 'symbol': 't_end', 'unit': 's', 'doc': 'simulated time', 'hint': '', 'allowed': '> 0 s', 'used_by': None, 'default': 30.0, 'range': (0.0, None, False, True), 'kind': 'real'},
     {'section': 'run', 'name': 'dt', 'symbol': 'dt', 'unit': 's', 'doc': 'output sampling interval (<= t_end)', 'hint': '', 'allowed': '> 0 s', 'used_by': None, 'default': 0.001, 'range': (0.0, None, False, True), 'kind': 'real'},
     {'section': 'run', 'name': 'r0', 'symbol': 'r_0', 'unit': 'm', 'doc': 'initial lateral offset of the collar centre (< the clearance (d_h - d_o) / 2)', 'hint': '', 'allowed': '>= 0 m', 'used_by': None, 'default': 0.001, 'range': (0.0, None, True, True), 'kind': 'real'},
@@ -272,7 +272,7 @@ class SolverFields:
         default=4, metadata={'symbol': 'event_samples', 'unit': '', 'doc': 'interior points per step at which event functions are sampled', 'allowed': 'an integer >= 1 and <= 64'}
     )
     max_steps: int = field(
-        default=10000000, metadata={'symbol': 'max_steps', 'unit': '', 'doc': 'step budget of the whole run', 'allowed': 'an integer >= 1 and <= 1000000000'}
+        default=10000000, metadata={'symbol': 'max_steps', 'unit': '', 'doc': 'step budget of the whole run (and of each case of a study)', 'allowed': 'an integer >= 1 and <= 100000000'}
     )
 
 

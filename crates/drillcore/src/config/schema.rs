@@ -1062,8 +1062,8 @@ pub static FIELDS: &[Field] = &[
     count!(
         solver.max_steps,
         1,
-        1_000_000_000,
-        "step budget of the whole run"
+        100_000_000,
+        "step budget of the whole run (and of each case of a study)"
     ),
     // Run
     real!(
