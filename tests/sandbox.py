@@ -19,6 +19,7 @@ import struct
 import subprocess
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -194,3 +195,19 @@ class Sandbox:
                 self.proc.kill()
                 self.proc.wait()
             self.proc = None
+
+
+@contextmanager
+def deadline(seconds: int):
+    """Raise TimeoutError (instead of hanging) if the block takes longer than ``seconds``."""
+
+    def expired(signum, frame):
+        raise TimeoutError(f"no result within {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, expired)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)

@@ -23,10 +23,8 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 import tempfile
 import traceback
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +34,7 @@ from drillstring.errors import ConfigError
 from drillstring.tomlio import parse_toml
 from hypothesis import HealthCheck, event, given, note, settings
 from hypothesis import strategies as st
-from sandbox import Sandbox
+from sandbox import Sandbox, deadline
 
 EXAMPLES = int(os.environ.get("DRILLSTRING_FUZZ_EXAMPLES", "200"))
 STRICT = os.environ.get("DRILLSTRING_FUZZ_STRICT") == "1"
@@ -61,20 +59,6 @@ def sandbox():
     box = Sandbox(timeout=20.0)
     yield box
     box.close()
-
-
-@contextmanager
-def deadline(seconds: int):
-    def expired(signum, frame):
-        raise TimeoutError(f"no result within {seconds} s (a hang)")
-
-    old = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
 
 
 #: With ``DRILLSTRING_FUZZ_LOG=<file>``, the first input of every lead's class is appended there.

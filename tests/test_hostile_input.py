@@ -10,13 +10,11 @@ from __future__ import annotations
 
 import os
 import resource
-import signal
 import socket
 import subprocess
 import sys
 import threading
 import time
-from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -25,25 +23,10 @@ from drillstring.errors import ConfigError, shorten
 from drillstring.safemap import load_map_spec
 from drillstring.study import load_study_spec
 from drillstring.tomlio import MAX_DEPTH, MAX_TOML_BYTES, parse_toml, read_toml
+from sandbox import deadline
 
 ERROR = "drillstring: error: "
 MEGA = "x" * 1_000_000
-
-
-@contextmanager
-def deadline(seconds: int):
-    """Fail (instead of hanging) if the block takes longer than ``seconds``."""
-
-    def expired(signum, frame):
-        raise TimeoutError(f"no result within {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
 
 
 def run(capsys, *argv: str, seconds: int = 60) -> tuple[int, str, str]:

@@ -34,9 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from .config import Config, preset
+from .config import Config, load, preset
 from .errors import MAX_SHOWN, ConfigError, FileFormatError, StudyError, shorten
-from .tomlio import read_toml
 
 __all__ = ["main", "EXIT_OK", "EXIT_ERROR", "EXIT_USAGE", "EXIT_FAILURE", "EXIT_INTERRUPTED"]
 
@@ -115,13 +114,7 @@ def _config(arg: str) -> Config:
             f"no configuration file {shorten(arg)!r} (CONFIG is a TOML file or one of the"
             f" presets {', '.join(PRESETS)})"
         )
-    data = read_toml(path, "configuration")  # refuses directories, FIFOs, devices, bad bytes
-    try:
-        return Config.from_dict(data)
-    except ConfigError as exc:
-        raise type(exc)(
-            f"{shorten(arg)}: {exc}", field=exc.field, value=exc.value, allowed=exc.allowed
-        ) from None
+    return load(path)  # refuses directories, FIFOs, devices, bad bytes (tomlio)
 
 
 def output_dir(path: str | Path, option: str) -> Path:
