@@ -55,12 +55,12 @@ def test_every_field_has_the_same_name_unit_default_and_range_in_rust_and_python
             entries = {name: edge}
             if inclusive:
                 try:
-                    _drillcore.check_section(section, entries, None)
+                    _drillcore.check_section(section, entries)
                 except ds.ConfigError as exc:  # a relation may still reject the edge
                     assert exc.allowed != row["allowed"], exc
             else:
                 with pytest.raises(ds.ConfigError) as info:
-                    _drillcore.check_section(section, entries, None)
+                    _drillcore.check_section(section, entries)
                 assert info.value.field == name
 
 

@@ -75,9 +75,7 @@ def config_schema() -> list[dict[str, Any]]:
     (``real``, ``integer``, ``bool``, ``choice``, ``gains``), ``default``, ``allowed``,
     ``hint``, ``used_by`` and ``range`` / ``bounds`` / ``choices``."""
 
-def check_section(
-    section: str, entries: dict[str, Any], kind: str | None
-) -> dict[str, Any]:
+def check_section(section: str, entries: dict[str, Any]) -> dict[str, Any]:
     """One section's values as the configuration uses them; errors name the key relative to
     the section."""
 

@@ -44,7 +44,7 @@ def check_section(obj: Any, section: str) -> None:
         for n in names
         if getattr(obj, n) is not None or (section, n) not in _OPTIONAL
     }
-    checked = _drillcore.check_section(section, entries, None)
+    checked = _drillcore.check_section(section, entries)
     for name in names:
         value = checked.get(name)
         object.__setattr__(obj, name, tuple(value) if isinstance(value, list) else value)

@@ -13,7 +13,7 @@ mod interrupt;
 mod observer;
 mod outputs;
 
-use drillcore::config::{schema, RunConfig, Value};
+use drillcore::config::{self, schema, RunConfig};
 use drillcore::model::formation::resolve;
 use drillcore::model::{self, Model};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
@@ -208,30 +208,13 @@ fn check_section<'py>(
     py: Python<'py>,
     section: &str,
     entries: &Bound<'py, PyDict>,
-    kind: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let mut cfg = RunConfig::default();
-    if let Some(kind) = kind {
-        cfg.set("controller.kind", &Value::Text(kind.into()))
-            .map_err(|e| config_err(py, &e))?;
-    }
     let entries = table(entries, 1)?;
-    let mut local = cfg;
-    for (key, value) in &entries {
-        let field = schema::field(section, key).ok_or_else(|| {
-            let e = cfg
-                .set(&format!("{section}.{key}"), value)
-                .expect_err("unknown key");
-            config_err(py, &e)
-        })?;
-        field
-            .assign(&mut local, value)
-            .map_err(|e| config_err(py, &e))?;
-    }
-    local
-        .check_section(section)
+    let mut cfg = RunConfig::default();
+    config::check_keys(section, &entries)
+        .and_then(|()| cfg.assign_entries(section, &entries))
         .map_err(|e| config_err(py, &e))?;
-    table_to_py(py, &local.section_table(section))
+    table_to_py(py, &cfg.section_table(section))
 }
 
 /// Checks a whole configuration laid out as the TOML file (`{"params": {...}, ...}`) and

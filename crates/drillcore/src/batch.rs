@@ -21,7 +21,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use rayon::prelude::*;
 use thiserror::Error;
 
-use crate::config::{schema, ConfigError, Field, Kind, RunConfig, Value};
+use crate::config::{schema, ConfigError, Kind, RunConfig, Value, FIELDS};
 use crate::integrate::Cancel;
 use crate::model::formation::{resolve, LayerTemplate, LAYER_FIELDS};
 use crate::model::simulate::simulate_summary_with;
@@ -342,6 +342,8 @@ where
 #[derive(Clone, Debug, PartialEq)]
 pub struct Overrides {
     keys: Vec<String>,
+    /// What each key sets, resolved once.
+    targets: Vec<Target>,
     columns: Vec<Vec<f64>>,
     n_cases: usize,
 }
@@ -354,11 +356,12 @@ impl Overrides {
         let mut n_cases = None;
         let mut keys = Vec::with_capacity(columns.len());
         let mut values = Vec::with_capacity(columns.len());
+        let mut targets = Vec::with_capacity(columns.len());
         for (key, column) in columns {
-            let mut probe = *base;
-            let first = column.first().copied().unwrap_or(f64::NAN);
-            match override_target(&key)? {
-                Target::Field(f) => {
+            let target = override_target(&key)?;
+            match target {
+                Target::Field(index) => {
+                    let f = &FIELDS[index];
                     if !matches!(f.kind, Kind::Real { .. } | Kind::Count { .. }) {
                         return Err(ConfigError::value(
                             &key,
@@ -366,12 +369,10 @@ impl Overrides {
                             "a numeric key",
                         ));
                     }
-                    // Checks the key is used by the base configuration and has an effect in
-                    // it (the value is checked per case).
-                    if let Err(e) = f.assign(&mut probe, &Value::Real(first)) {
-                        if e.allowed == "absent" {
-                            return Err(e.with_prefix(f.section));
-                        }
+                    // The key must be used by the base configuration and have an effect in
+                    // it (the values are checked per case).
+                    if let Some(e) = f.unused_error(f.name, base) {
+                        return Err(e.with_prefix(f.section));
                     }
                     if let Some(u) = f.effective.filter(|u| !(u.test)(base)) {
                         let why = u.explain(&key, base);
@@ -381,17 +382,9 @@ impl Overrides {
                     }
                 }
                 Target::Gain(_) => {
-                    let f = schema::field("controller", "gains").expect("gains field");
-                    if !f.is_used(base) {
-                        return Err(ConfigError::value(
-                            &key,
-                            format!(
-                                "{key} is not used by controller kind '{}' (only by ('lqr', \
-                                 'lqr_observer'))",
-                                base.controller.kind.name()
-                            ),
-                            "absent",
-                        ));
+                    let gains = schema::field("controller", "gains").expect("gains field");
+                    if let Some(e) = gains.unused_error(&key, base) {
+                        return Err(e);
                     }
                 }
             }
@@ -410,10 +403,12 @@ impl Overrides {
                 _ => {}
             }
             keys.push(key);
+            targets.push(target);
             values.push(column);
         }
         Ok(Self {
             keys,
+            targets,
             columns: values,
             n_cases: n_cases.map_or(1, |(n, _)| n),
         })
@@ -424,6 +419,7 @@ impl Overrides {
     pub fn repeat(n_cases: usize) -> Self {
         Self {
             keys: Vec::new(),
+            targets: Vec::new(),
             columns: Vec::new(),
             n_cases,
         }
@@ -442,10 +438,11 @@ impl Overrides {
     /// The configuration of case `i`: `base` with the case's values, validated.
     pub fn case(&self, base: &RunConfig, i: usize) -> Result<RunConfig, ConfigError> {
         let mut cfg = *base;
-        for (key, column) in self.keys.iter().zip(&self.columns) {
+        for ((key, target), column) in self.keys.iter().zip(&self.targets).zip(&self.columns) {
             let v = column[i];
-            match override_target(key)? {
-                Target::Field(f) => {
+            match *target {
+                Target::Field(index) => {
+                    let f = &FIELDS[index];
                     f.assign(&mut cfg, &Value::Real(v))
                         .map_err(|e| e.with_prefix(f.section))?;
                 }
@@ -468,8 +465,10 @@ impl Overrides {
     }
 }
 
+/// What an override key sets: a field of the schema (its index in [`FIELDS`]) or one gain.
+#[derive(Clone, Copy, Debug, PartialEq)]
 enum Target {
-    Field(&'static Field),
+    Field(usize),
     Gain(usize),
 }
 
@@ -483,13 +482,11 @@ fn override_target(key: &str) -> Result<Target, ConfigError> {
             return Ok(Target::Gain(k));
         }
     }
-    let mut probe = RunConfig::default();
-    match schema::field_of_key(key) {
-        Some(f) => Ok(Target::Field(f)),
-        None => Err(probe
-            .set(key, &Value::Real(0.0))
-            .expect_err("an unknown key is an error")),
-    }
+    FIELDS
+        .iter()
+        .position(|f| key.split_once('.') == Some((f.section, f.name)))
+        .map(Target::Field)
+        .ok_or_else(|| crate::config::unknown_key(key))
 }
 
 /// The formations of a batch: one template for every case, or one per case.

@@ -336,22 +336,25 @@ impl RunConfig {
         section: &str,
         entries: &[(String, Value)],
     ) -> Result<(), ConfigError> {
-        let names: Vec<&str> = schema::section_fields(section).map(|f| f.name).collect();
-        if names.is_empty() {
-            return Err(unknown(section, "", &SECTIONS));
-        }
-        for (key, _) in entries {
-            if !names.contains(&key.as_str()) {
-                return Err(unknown(key, section, &names));
-            }
-        }
+        check_keys(section, entries)?;
+        self.assign_entries(section, entries)
+            .map_err(|e| e.with_prefix(section))
+    }
+
+    /// [`RunConfig::assign_section`] for entries whose keys are known ([`check_keys`]), in
+    /// schema order, then the section's relations; errors name the key relative to the
+    /// section (`f_0`), as a section built on its own reports them.
+    pub fn assign_entries(
+        &mut self,
+        section: &str,
+        entries: &[(String, Value)],
+    ) -> Result<(), ConfigError> {
         for field in schema::section_fields(section) {
             if let Some((_, v)) = entries.iter().find(|(k, _)| k == field.name) {
-                field.assign(self, v).map_err(|e| e.with_prefix(section))?;
+                field.assign(self, v)?;
             }
         }
         self.check_section(section)
-            .map_err(|e| e.with_prefix(section))
     }
 
     /// The relations within one section (keys relative to it).
@@ -635,7 +638,24 @@ pub fn check_params(p: &Params) -> Result<(), ConfigError> {
     Ok(())
 }
 
-fn unknown_key(key: &str) -> ConfigError {
+/// Checks that `section` exists and that every entry names one of its keys; the error names
+/// the unknown key with its section and the closest allowed key.
+pub fn check_keys(section: &str, entries: &[(String, Value)]) -> Result<(), ConfigError> {
+    let names: Vec<&str> = schema::section_fields(section).map(|f| f.name).collect();
+    if names.is_empty() {
+        return Err(unknown(section, "", &SECTIONS));
+    }
+    match entries
+        .iter()
+        .find(|(key, _)| !names.contains(&key.as_str()))
+    {
+        Some((key, _)) => Err(unknown(key, section, &names)),
+        None => Ok(()),
+    }
+}
+
+/// The error for a key the schema does not have, with the closest key of its section.
+pub(crate) fn unknown_key(key: &str) -> ConfigError {
     match key.split_once('.') {
         Some((section, name)) if SECTIONS.contains(&section) => {
             let names: Vec<&str> = schema::section_fields(section).map(|f| f.name).collect();

@@ -306,16 +306,21 @@ impl Field {
         }
     }
 
+    /// The error for setting this field (called `name` in the message) in a configuration
+    /// that does not use it ([`Field::used_by`]), if `cfg` is one.
+    pub fn unused_error(&self, name: &str, cfg: &RunConfig) -> Option<ConfigError> {
+        let u = self.used_by.filter(|u| !(u.test)(cfg))?;
+        let why = u.explain(name, cfg);
+        let message = format!("{why}; remove it or change {}", u.change);
+        Some(ConfigError::value(name, message, "absent"))
+    }
+
     /// Checks `value` and writes it into `cfg`. Errors name the field (relative to its
     /// section: `f_0`; [`ConfigError::with_prefix`] qualifies it).
     pub fn assign(&self, cfg: &mut RunConfig, value: &Value) -> Result<(), ConfigError> {
         let name = self.name;
-        if let Some(u) = self.used_by {
-            if !(u.test)(cfg) {
-                let why = u.explain(name, cfg);
-                let message = format!("{why}; remove it or change {}", u.change);
-                return Err(ConfigError::value(name, message, "absent"));
-            }
+        if let Some(e) = self.unused_error(name, cfg) {
+            return Err(e);
         }
         match self.kind {
             Kind::Real { range, set, .. } => set(cfg, self.real(name, value, range)?),
