@@ -9,14 +9,13 @@ no hang (simulations and the command line run in a sandbox worker with a memory 
 timeout, :mod:`sandbox`), no traceback on stderr, exit codes 0/2/3 only, and every rejection
 names a key (``.field``, or the key or file in the message).
 
-Two outcomes belong to the configuration layer (issue 13, the lead's part) and are counted as
-hypothesis events (``--hypothesis-show-statistics``) instead of failing: ``drillstring.loads``
-parses with ``tomllib`` directly, so deep arrays raise ``RecursionError`` and integers of over
-4300 digits ``ValueError`` (``tomlio.parse_toml`` is the hardened path files take), and
-``solver.max_step`` has no minimum relative to ``t_end`` (a tiny one runs until ``max_steps``:
-such simulations are skipped). Set ``DRILLSTRING_FUZZ_STRICT=1`` to fail on them (and run the
-skipped simulations), ``DRILLSTRING_FUZZ_EXAMPLES=N`` for N examples per property (default 200)
-and ``DRILLSTRING_FUZZ_LOG=<file>`` to record the first input of each.
+The budgets are the core's (``run.max_samples``, ``solver.max_steps`` at most 1e8,
+``solver.max_step`` at least ``t_end`` / 1e7): a configuration beyond them is a field error. One
+outcome is still counted as a hypothesis event (``--hypothesis-show-statistics``) instead of
+run: a command-line example whose step budget or largest step allows more than 1e7 steps, which
+would be correct but could outlast the sandbox's timeout. Set ``DRILLSTRING_FUZZ_STRICT=1`` to
+run those too, ``DRILLSTRING_FUZZ_EXAMPLES=N`` for N examples per property (default 200) and
+``DRILLSTRING_FUZZ_LOG=<file>`` to record the first input of each.
 """
 
 from __future__ import annotations
@@ -384,7 +383,7 @@ def toml_texts(draw) -> bytes:
 @FUZZ
 @given(data=toml_texts())
 def test_toml_text_through_loads(data):
-    """``drillstring.loads`` (config.py; the lead will route it through tomlio)."""
+    """``drillstring.loads`` (config.py, through ``tomlio.parse_toml``)."""
     text = data.decode("utf-8", "replace")
     _current["input"] = text
     try:
@@ -394,12 +393,6 @@ def test_toml_text_through_loads(data):
     except ConfigError as exc:
         check_rejection(exc, _keys(text), text)
         event("loads: rejected")
-    except (RecursionError, ValueError, OverflowError) as exc:
-        frames = "".join(traceback.format_tb(exc.__traceback__))
-        if "tomllib" in frames:
-            lead(f"loads: {type(exc).__name__} ({origin(exc)})")
-        else:
-            raise
     except (KeyboardInterrupt, SystemExit):
         raise
     except BaseException as exc:
