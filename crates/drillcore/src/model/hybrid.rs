@@ -37,7 +37,7 @@ pub const EV_LAYER: usize = 5;
 /// (sliding).
 pub const EV_REVERSE: usize = 6;
 
-pub(crate) const N_EVENTS: usize = 7;
+const N_EVENTS: usize = 7;
 
 /// Sliding that starts inside the stick band (|v_s| ≤ 2 v_stick: from a stick event, from
 /// rolling, after an impact or at a layer change) has the direction in which the slip is
@@ -45,11 +45,11 @@ pub(crate) const N_EVENTS: usize = 7;
 /// the slip turns back before it has grown, the reversal event fires when σ v_s falls to
 /// −`REVERSAL` v_stick (starting at ≥ 2 v_stick > 0, so always seen); without it friction
 /// would push along the slip and pump energy into the collar without bound.
-pub(crate) const REVERSAL: f64 = 4.0;
+const REVERSAL: f64 = 4.0;
 
 /// Relative distance inside the wall at which free flight restarts after an impact or a
 /// departure from the wall.
-pub(crate) const INSIDE: f64 = 1e-9;
+const INSIDE: f64 = 1e-9;
 
 /// The hybrid drillstring system driven by the integrator.
 #[derive(Clone, Debug)]
@@ -331,7 +331,7 @@ pub(crate) fn lateral_r(y: &State) -> f64 {
     (y[idx::X] * y[idx::X] + y[idx::Y] * y[idx::Y]).sqrt()
 }
 
-pub(crate) fn mode_of(w: WallContact) -> ContactMode {
+fn mode_of(w: WallContact) -> ContactMode {
     match w {
         WallContact::Free => ContactMode::Free,
         WallContact::Rolling => ContactMode::Rolling,

@@ -101,7 +101,7 @@ pub fn simulate_summary_with(
 }
 
 /// Integrates `sys` from its initial state to `t_end` with the run's integrator options.
-pub(crate) fn run(
+fn run(
     sys: &mut Drillstring,
     times: &[f64],
     out: &mut dyn FnMut(&Drillstring, f64, &State),
