@@ -54,8 +54,16 @@ impl<const N: usize> Dopri5<N> {
         t_end: f64,
         opts: &Options<N>,
     ) -> Result<Self, SolveError> {
+        let mut s = Self::at(t0, y0);
+        s.start(sys, t_end, opts)?;
+        Ok(s)
+    }
+
+    /// A stepper at `(t0, y0)` that has evaluated nothing yet; [`Dopri5::start`] must be called
+    /// before the first [`Dopri5::step`].
+    pub fn at(t0: f64, y0: SVector<f64, N>) -> Self {
         let z = SVector::zeros();
-        let mut s = Self {
+        Self {
             t: t0,
             y: y0,
             h: 0.0,
@@ -69,23 +77,36 @@ impl<const N: usize> Dopri5<N> {
             nonstiff_hits: 0,
             dense: Dense::new(t0, &y0),
             stats: Stats::default(),
-        };
+        }
+    }
+
+    /// Evaluates `f` at the current point and chooses the first step (`first_step` if given,
+    /// else Hairer's initial step), bounded by `t_end`.
+    pub fn start<S: System<N>>(
+        &mut self,
+        sys: &S,
+        t_end: f64,
+        opts: &Options<N>,
+    ) -> Result<(), SolveError> {
+        let (t, y) = (self.t, self.y);
         match opts.first_step {
             Some(h) => {
-                s.restart(sys, t0, y0, t_end, opts, false)?;
-                s.h = h.min(s.max_step(t_end, opts));
+                self.restart(sys, t, y, t_end, opts, false)?;
+                self.h = h.min(self.max_step(t_end, opts));
             }
-            None => s.restart(sys, t0, y0, t_end, opts, true)?,
+            None => self.restart(sys, t, y, t_end, opts, true)?,
         }
-        Ok(s)
+        Ok(())
     }
 
     fn max_step(&self, t_end: f64, opts: &Options<N>) -> f64 {
         opts.max_step.min(t_end - self.t)
     }
 
-    /// Restarts at `(t, y)` after an event: re-evaluates the FSAL derivative and, if
-    /// `rechoose` (the state jumped), re-chooses the step size and forgets the error history.
+    /// Restarts at `(t, y)` after an event or an input change: re-evaluates the FSAL derivative
+    /// and, if `rechoose` (the state jumped), re-chooses the step size (bounded by `t_end`) and
+    /// forgets the error history; otherwise the proposed step size is kept (a step is cut to
+    /// land on its end time only when it is taken, in [`Dopri5::step`]).
     pub fn restart<S: System<N>>(
         &mut self,
         sys: &S,
@@ -103,12 +124,10 @@ impl<const N: usize> Dopri5<N> {
             return Err(SolveError::NonFinite { t });
         }
         self.rejected_last = false;
-        let h_max = self.max_step(t_end, opts);
         if rechoose {
             self.controller.reset();
+            let h_max = self.max_step(t_end, opts);
             self.h = self.initial_step(sys, h_max, opts);
-        } else {
-            self.h = self.h.min(h_max);
         }
         Ok(())
     }
@@ -180,7 +199,9 @@ impl<const N: usize> Dopri5<N> {
     }
 
     /// Takes one accepted step towards `t_end` (rejecting and retrying as needed), leaves its
-    /// interpolant in `self.dense` and advances `(t, y)`.
+    /// interpolant in `self.dense` and advances `(t, y)`. A step cut short to land on `t_end`
+    /// does not shrink the next proposed step below the one it was cut from (`t_end` may be an
+    /// intermediate stop, such as a controller's sample instant).
     pub fn step<S: System<N>>(
         &mut self,
         sys: &S,
@@ -189,7 +210,8 @@ impl<const N: usize> Dopri5<N> {
     ) -> Result<(), SolveError> {
         let mut non_finite = false;
         loop {
-            let mut h = self.h;
+            let proposed = self.h;
+            let mut h = proposed;
             if self.attempts >= opts.max_steps {
                 return Err(SolveError::TooManySteps {
                     t: self.t,
@@ -231,6 +253,9 @@ impl<const N: usize> Dopri5<N> {
                 self.k[0] = self.k[6];
                 self.y = self.y1;
                 self.t = if last { t_end } else { self.t + h };
+                if last {
+                    h_new = h_new.max(proposed);
+                }
                 h_new = h_new.min(opts.max_step);
                 if self.rejected_last {
                     h_new = h_new.min(h);

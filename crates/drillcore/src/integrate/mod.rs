@@ -9,7 +9,9 @@
 //! * [`dopri5`]: one adaptive step (FSAL, error estimate, stiffness detection);
 //! * `events` (internal): sign-change detection with interior sampling and root refinement;
 //! * [`options`]: the [`Options`] of an integration and its [`Stats`];
-//! * [`solve`](mod@solve): the driver loop (outputs, events, jumps, restarts) and its [`Options`].
+//! * [`integrator`]: the driver loop (outputs, events, jumps, restarts) as a persistent
+//!   [`Integrator`] that advances to a time and keeps its step size across calls;
+//! * [`solve`](mod@solve): a whole integration in one call.
 //!
 //! Limits, stated plainly: events are detected by sign changes at the step ends and at
 //! `Options::event_samples` interior points of each step; an even number of crossings between
@@ -59,6 +61,7 @@ pub mod dense;
 pub mod dopri5;
 pub mod error;
 mod events;
+pub mod integrator;
 pub mod options;
 pub mod solve;
 pub mod system;
@@ -66,6 +69,7 @@ mod tableau;
 
 pub use cancel::Cancel;
 pub use error::SolveError;
+pub use integrator::{EventHit, Integrator, Termination};
 pub use options::{Options, Stats};
-pub use solve::{solve, solve_dense, EventHit, Outcome, Solution, Termination};
+pub use solve::{solve, solve_dense, Outcome, Solution};
 pub use system::{Direction, Jump, System};
