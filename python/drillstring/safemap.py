@@ -42,6 +42,7 @@ from .config import _check_int as _int
 from .errors import ConfigError, ConfigTypeError, StudyError, shorten
 from .formation import Distribution, RandomLayers
 from .study import (
+    STUDY_RTOL,
     Study,
     StudyReport,
     add_run_arguments,
@@ -53,6 +54,7 @@ from .study import (
     random_layers,
     real_list,
     run_study,
+    study_rtol,
 )
 from .tomlio import read_toml
 
@@ -117,6 +119,9 @@ class SafeMap:
         The formation randomness, as in :class:`~drillstring.study.Study`.
     chunk_size : int
         Cases per chunk.
+    rtol : float
+        Relative tolerance of every case (``[map] rtol``), as ``rtol`` of
+        :class:`~drillstring.study.Study`; default :data:`~drillstring.study.STUDY_RTOL`.
     """
 
     base: Config
@@ -128,6 +133,7 @@ class SafeMap:
     distributions: Mapping[str, Distribution] = field(default_factory=dict)
     layers: RandomLayers | None = None
     chunk_size: int = 256
+    rtol: float = STUDY_RTOL
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "omega_d", real_list("map.omega_d", self.omega_d))
@@ -186,13 +192,15 @@ class SafeMap:
             distributions=self.distributions,
             layers=self.layers,
             sweep={"params.omega_d": self.omega_d, "params.f_0": self.f_0},
+            rtol=self.rtol,
         )
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], root: Path | None = None) -> SafeMap:
         """From the TOML layout: ``[map]`` (``omega_d``, ``f_0`` lists, ``cases_per_point``,
-        ``seed``, optional ``controllers``, ``chunk_size``), ``[base]``, ``[distributions]``,
-        ``[layers]`` as in a study file."""
+        ``seed``, optional ``controllers``, ``chunk_size``, ``rtol``), ``[base]``,
+        ``[distributions]``, ``[layers]`` as in a study file (the rtol's precedence too:
+        ``map.rtol``, else ``base.solver.rtol`` of this file, else the study default)."""
         allowed = ("map", "base", "distributions", "layers")
         if not isinstance(data, Mapping):
             raise ConfigTypeError("a map specification must be a table", value=data)
@@ -201,7 +209,7 @@ class SafeMap:
                 raise ConfigError(
                     f"unknown key {shorten(repr(key))}; allowed: {', '.join(allowed)}", field=key
                 )
-        keys = ("omega_d", "f_0", "cases_per_point", "seed", "controllers", "chunk_size")
+        keys = ("omega_d", "f_0", "cases_per_point", "seed", "controllers", "chunk_size", "rtol")
         tables = {name: data.get(name, {}) for name in ("map", "distributions")}
         for name, table in tables.items():
             if not isinstance(table, Mapping):
@@ -222,8 +230,10 @@ class SafeMap:
             if key not in head:
                 raise ConfigError(f"map.{key} is required", field=f"map.{key}")
         layers = data.get("layers")
+        base = base_config(data.get("base", {}), root)
+        head["rtol"] = study_rtol(head.get("rtol"), data.get("base", {}))
         return cls(
-            base=base_config(data.get("base", {}), root),
+            base=base,
             distributions=dict(tables["distributions"]),
             layers=None if layers is None else random_layers(layers),
             **head,

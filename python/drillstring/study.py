@@ -3,9 +3,10 @@ run in chunks, written incrementally to Parquet, resumable, locally or on a Dask
 
 A :class:`Study` is a base configuration, the per-case random inputs (distributions of flat
 configuration keys and, optionally, a random layered formation), an optional deterministic
-sweep, the number of cases, the seed and the chunk size. :func:`run_study` splits the cases into
-chunks; each chunk is one call of the batch engine and one Parquet file in the output
-directory. :func:`load_study` reads them back as one DataFrame.
+sweep, the number of cases, the seed, the chunk size and the study's accuracy (``rtol``,
+default :data:`STUDY_RTOL`, looser than a single run's: see "Accuracy" below).
+:func:`run_study` splits the cases into chunks; each chunk is one call of the batch engine and
+one Parquet file in the output directory. :func:`load_study` reads them back as one DataFrame.
 
 Cases and draws
     Case ``i`` (0-based) belongs to sweep point ``i // cases_per_point`` and is replicate
@@ -15,6 +16,19 @@ Cases and draws
     the same formations (common random numbers), so differences between points are the effect of
     the operating point, not of sampling noise. A study without a sweep has one point and
     ``replicate = case``.
+
+Accuracy
+    Every case runs at the study's relative tolerance ``rtol`` (``[study] rtol``), which
+    replaces ``solver.rtol`` of the base configuration; its default :data:`STUDY_RTOL` is
+    chosen from the tolerance study of ``docs/studies.md`` ("Accuracy of a study",
+    ``benches/bench_tolerance.py``): statistics of many cases need less accuracy per case than
+    a single run. Precedence: ``[study] rtol`` if given, else ``rtol`` in the study file's own
+    ``[base.solver]`` table, else :data:`STUDY_RTOL`; the ``solver.rtol`` of a ``base.file``
+    or preset is a single-run setting (a saved configuration lists every key) and does not
+    count. In Python, ``Study(rtol=...)`` (default :data:`STUDY_RTOL`) always sets it. The
+    rtol used is in ``study.toml`` (``study.rtol``, and ``base.solver.rtol``) and in the
+    fingerprint, so resuming with another rtol is refused. ``solver.atol`` stays the base's
+    (the state components it guards near zero are not what limits the step; see the docs).
 
 Output directory
     ``study.toml`` (the resolved specification, written first) and one
@@ -54,6 +68,7 @@ Engine
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -80,7 +95,7 @@ except ImportError as exc:
     raise missing_extra(exc, "study", "drillstring.study") from exc
 
 from . import _schema
-from .config import Config, preset
+from .config import Config, SolverConfig, preset
 from .config import _check_int as _int
 from .dirlock import exclusive, pid_alive
 from .errors import ConfigError, ConfigTypeError, StudyError, shorten
@@ -101,6 +116,7 @@ __all__ = [
     "add_study_arguments",
     "dask_client",
     "SERIES_SIGNALS",
+    "STUDY_RTOL",
     "load_series",
     "load_study",
     "load_study_spec",
@@ -139,6 +155,9 @@ MAX_SERIES_BYTES = 2 * 2**30
 MAX_THREADS = 1024
 #: Seconds to wait for a Dask scheduler before giving up (``--scheduler``).
 SCHEDULER_TIMEOUT = 10.0
+#: The relative tolerance of every case of a study that does not set its own (``[study]
+#: rtol``), chosen from the tolerance study in ``docs/studies.md`` ("Accuracy of a study").
+STUDY_RTOL = 1e-5
 
 
 def package_version() -> str:
@@ -187,6 +206,10 @@ class Study:
         named signals (:data:`SERIES_SIGNALS`) at every k-th sample of the ``run.dt`` grid,
         stored in the chunk files and read with :func:`load_series`. Needs one time grid:
         ``run.t_end`` and ``run.dt`` must not vary.
+    rtol : float
+        Relative tolerance of every case, in the range of ``solver.rtol``; default
+        :data:`STUDY_RTOL`. It replaces ``base.solver.rtol`` (``study.base`` holds the value
+        used); a sweep or distribution of ``solver.rtol`` still sets it per case.
     """
 
     base: Config
@@ -197,12 +220,18 @@ class Study:
     layers: RandomLayers | None = None
     sweep: Mapping[str, Sequence[float]] = field(default_factory=dict)
     series: Mapping[str, Any] | None = None
+    rtol: float = STUDY_RTOL
 
     def __post_init__(self) -> None:
         if not isinstance(self.base, Config):
             raise ConfigTypeError(
                 f"base must be a Config, got {type(self.base).__name__}", field="base"
             )
+        rtol = check_rtol("study.rtol", self.rtol)
+        object.__setattr__(self, "rtol", rtol)
+        if self.base.solver.rtol != rtol:
+            solver = dataclasses.replace(self.base.solver, rtol=rtol)
+            object.__setattr__(self, "base", dataclasses.replace(self.base, solver=solver))
         for name, lo, hi in (
             ("n_cases", 1, MAX_CASES),
             ("chunk_size", 1, MAX_CHUNK_SIZE),
@@ -354,6 +383,7 @@ class Study:
                 "n_cases": self.n_cases,
                 "seed": self.seed,
                 "chunk_size": self.chunk_size,
+                "rtol": self.rtol,
             },
             "base": self.base.to_dict(),
         }
@@ -376,10 +406,11 @@ class Study:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], root: Path | None = None) -> Study:
         """Build from the TOML layout (see ``docs/studies.md``). ``root`` resolves a relative
-        ``base.file``."""
+        ``base.file``. The rtol is ``study.rtol``, else the study file's ``base.solver.rtol``,
+        else :data:`STUDY_RTOL` (the module docstring, "Accuracy")."""
         _reject(data, ("study", "base", "distributions", "layers", "sweep", "series"), "")
         head = data.get("study", {})
-        _reject(head, ("n_cases", "cases_per_point", "seed", "chunk_size"), "study")
+        _reject(head, ("n_cases", "cases_per_point", "seed", "chunk_size", "rtol"), "study")
         sweep = data.get("sweep", {})
         distributions = data.get("distributions", {})
         for name, table in (("sweep", sweep), ("distributions", distributions)):
@@ -401,8 +432,10 @@ class Study:
         if "seed" not in head:
             raise ConfigError("study.seed is required", field="study.seed")
         layers = data.get("layers")
+        base = base_config(data.get("base", {}), root)
         return cls(
-            base=base_config(data.get("base", {}), root),
+            base=base,
+            rtol=study_rtol(head.get("rtol"), data.get("base", {})),
             n_cases=n_cases,
             seed=head["seed"],
             chunk_size=head.get("chunk_size", 1000),
@@ -459,6 +492,34 @@ def base_config(table: Mapping[str, Any], root: Path | None = None) -> Config:
         return Config.from_dict(start)
     except ConfigError as exc:
         raise exc.with_prefix("base") from None
+
+
+def study_rtol(explicit: object, base: Mapping[str, Any]) -> Any:
+    """The rtol of a study (or map) file: ``explicit`` (``study.rtol`` / ``map.rtol``) if
+    given, else ``rtol`` in the file's own ``[base.solver]`` table, else :data:`STUDY_RTOL`.
+    Called after :func:`base_config` has checked ``base``; the value is checked by
+    :class:`Study`."""
+    if explicit is not None:
+        return explicit
+    solver = base.get("solver", {}) if isinstance(base, Mapping) else {}
+    if isinstance(solver, Mapping) and "rtol" in solver:
+        return solver["rtol"]
+    return STUDY_RTOL
+
+
+def check_rtol(name: str, value: object) -> float:
+    """A study's rtol, checked by the core against the range of ``solver.rtol`` (one range,
+    the schema's); errors name ``name`` and the allowed range."""
+    try:
+        solver = SolverConfig(rtol=value)  # type: ignore[arg-type]
+    except ConfigError as exc:
+        message = str(exc)
+        if message.startswith("rtol"):
+            message = name + message.removeprefix("rtol")
+        else:
+            message = f"{name}: {message}"
+        raise type(exc)(message, field=name, value=value, allowed=exc.allowed) from None
+    return float(solver.rtol)
 
 
 def load_study_spec(path: str | Path) -> Study:
