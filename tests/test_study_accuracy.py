@@ -174,15 +174,15 @@ def test_resuming_with_another_rtol_is_refused(tmp_path):
 
 def test_a_map_passes_its_rtol_to_every_controller(tmp_path):
     spec = load_map_spec(EXAMPLES / "study_safe_map.toml")
-    assert spec.rtol == STUDY_RTOL
-    assert {spec.study(k).rtol for k in spec.controllers} == {STUDY_RTOL}
+    assert spec.rtol == 1e-6  # pinned: the accuracy of the map docs/studies.md shows
+    assert {spec.study(k).rtol for k in spec.controllers} == {1e-6}
+    text = (EXAMPLES / "study_safe_map.toml").read_text()
+    (tmp_path / "d.toml").write_text(text.replace("\nrtol = 1e-6", "\n# rtol = 1e-6"))
+    assert load_map_spec(tmp_path / "d.toml").rtol == STUDY_RTOL
     tight = dataclasses.replace(spec, rtol=1e-7)
     assert {tight.study(k).base.solver.rtol for k in spec.controllers} == {1e-7}
     with pytest.raises(ConfigError, match=r"^map\.rtol = 2\.0 is out of range") as info:
         SafeMap(base=spec.base, omega_d=[10.0], f_0=[1e5], cases_per_point=1, seed=0, rtol=2.0)
     assert info.value.field == "map.rtol"
-    text = (EXAMPLES / "study_safe_map.toml").read_text().replace(
-        "chunk_size = 288", "chunk_size = 288\nrtol = 1e-4"
-    )
-    (tmp_path / "m.toml").write_text(text)
+    (tmp_path / "m.toml").write_text(text.replace("\nrtol = 1e-6", "\nrtol = 1e-4"))
     assert load_map_spec(tmp_path / "m.toml").rtol == 1e-4
