@@ -1,13 +1,18 @@
 """A study's accuracy setting (issue 16): ``[study] rtol`` reaches every case, its precedence
 over the base's ``solver.rtol``, its validation, its record in ``study.toml`` and the
-fingerprint (a changed rtol is not resumed)."""
+fingerprint (a changed rtol is not resumed), and the docs quote the tolerance benchmark's
+output (``benches/bench_tolerance.py``)."""
 
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
+import json
+import sys
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 from drillstring import _drillcore
 from drillstring.config import Config, SolverConfig
@@ -186,3 +191,49 @@ def test_a_map_passes_its_rtol_to_every_controller(tmp_path):
     assert info.value.field == "map.rtol"
     (tmp_path / "m.toml").write_text(text.replace("\nrtol = 1e-6", "\nrtol = 1e-4"))
     assert load_map_spec(tmp_path / "m.toml").rtol == 1e-4
+
+
+# --- the docs quote the benchmark ------------------------------------------------------------
+
+
+def _bench():
+    path = ROOT / "benches" / "bench_tolerance.py"
+    spec = importlib.util.spec_from_file_location("bench_tolerance", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["bench_tolerance"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_docs_quote_the_tolerance_benchmark_output():
+    pytest.importorskip("matplotlib")
+    bench = _bench()
+    data = json.loads((ROOT / "docs" / "figures" / "tolerance.json").read_text())
+    text = (ROOT / "docs" / "studies.md").read_text()
+    rerun = (
+        "docs/studies.md does not quote docs/figures/tolerance.json; rerun"
+        " `python benches/bench_tolerance.py --from-json docs/figures/tolerance.json"
+        " --write-docs` (or the benchmark)"
+    )
+    (block,) = bench._BLOCK.findall(text)
+    assert block[1] == bench.render_docs(data), rerun
+    (verdict,) = bench._VERDICT.findall(text)  # the paragraph on the default, numbers included
+    assert verdict[1] == bench.render_verdict(data), rerun
+    assert data["study_rtol"] == STUDY_RTOL  # the default the benchmark measured is the code's
+    assert bench.justified_rtol(data) == STUDY_RTOL  # ... and the one its data justify
+    assert "TOLERANCE_VERDICT" not in text
+    # the ratios quoted in the prose around the tables
+    plain = {r["rtol"]: r for r in data["runs"] if r["atol"] is None}
+    scaled = {r["rtol"]: r for r in data["runs"] if r["atol"] is not None}
+
+    def ratio(a, b):
+        return f"{a['mean_n_rhs'] / b['mean_n_rhs']:.2f} ×"
+
+    prose = " ".join(text.split())
+    assert f"1e-5 a case costs {ratio(plain[1e-5], plain[1e-6])} the RHS evaluations" in prose
+    assert (f"({ratio(scaled[1e-4], plain[1e-4])[:-2]} and {ratio(scaled[1e-5], plain[1e-5])})"
+            in prose)  # fmt: skip
+    assert f"1e-8 costs {ratio(scaled[1e-8], plain[1e-8])} the evaluations" in prose
+    assert (ROOT / "docs" / "figures" / "tolerance.png").is_file()
+    for run in data["runs"]:  # the JSON is the benchmark's: a comparison for every rtol
+        assert run["reference"] or np.isfinite(run["summary"]["max_abs_z"])
