@@ -14,7 +14,7 @@ use drillcore::model::{EventCounts, Sample, SummaryAccumulator};
 fn summary_from_signals(p: &Params, sim: &Simulation) -> Summary {
     let g = sim.signals();
     let states = sim.states();
-    let mut acc = SummaryAccumulator::new(sim.t.len(), p.omega_d);
+    let mut acc = SummaryAccumulator::new(sim.t.len());
     for (i, &t) in sim.t.iter().enumerate() {
         acc.push(&Sample {
             t,
@@ -25,6 +25,7 @@ fn summary_from_signals(p: &Params, sim: &Simulation) -> Summary {
             lateral_r: g.lateral_r[i],
             axial: states[i][9],
             contact_mode: g.contact_mode[i],
+            omega_d: p.omega_d,
         });
     }
     let counts = EventCounts {

@@ -171,7 +171,8 @@ fn derivative_matches_polar_reference_at_random_states() {
             let s = random_state(&mut rng, &p);
             let t = rng.uniform(0.0, 30.0);
             let y = to_internal(&s);
-            let v_c = controller.voltage(&p, &model.derived, t, &y);
+            let sp = opts.setpoints.at(&p, t);
+            let v_c = controller.voltage(&model.derived, &sp, &y);
             let got = derivative(&p, &opts, t, &s).unwrap();
             let want =
                 polar_reference(&p, elastic, tob_model, drag, model.f_bar, v_c, &s, 0.0, 0.0);

@@ -168,6 +168,11 @@ impl<const N: usize> Integrator<N> {
         &self.opts
     }
 
+    /// Sets the flag that stops the integration at its next step (`Options::cancel`).
+    pub fn set_cancel(&mut self, cancel: Option<super::Cancel>) {
+        self.opts.cancel = cancel;
+    }
+
     /// The events handled since the start (or since the last [`Integrator::clear_events`]), in
     /// time order.
     pub fn events(&self) -> &[EventHit] {

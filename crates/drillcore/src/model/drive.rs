@@ -1,10 +1,68 @@
-//! Drive voltage laws (Eq. 21 and alternatives). Every controller here is a static function of
-//! the time and the state, so the equations of motion (Eqs. 4–5) never change when a law is
-//! added: the law only supplies V_c.
+//! Drive voltage laws (Eq. 21 and alternatives) and the interfaces of a user's own law. A law
+//! only supplies V_c, so the equations of motion (Eqs. 4–5) never change when one is added.
+//!
+//! Two kinds of law close the loop (docs/controllers.md):
+//! * a [`ContinuousLaw`] is a static function of the time, the true state and the setpoint,
+//!   evaluated inside every right-hand-side evaluation (the built-in [`Controller`]s);
+//! * a [`SampledLaw`] runs every sample period T on what the sensors report
+//!   ([`Measurement`]) and its voltage is held until the next sample (zero-order hold); the
+//!   built-in laws run this way with `controller.period > 0`, and so do the observer-based LQR
+//!   with sensors and a Python callback.
 
-use super::params::{Derived, Params};
-use super::state::idx;
+use std::fmt;
+use std::sync::Arc;
+
+use super::params::Derived;
+use super::sensor::Measurement;
+use super::setpoint::Setpoint;
+use super::state::{idx, State};
+use super::Model;
 use nalgebra::SVector;
+
+/// A continuous-time drive law: V_c at time `t` from the true internal state `y` (order of
+/// [`idx`]) and the setpoint `sp`. It is evaluated at every stage of every step, so it must be
+/// a pure function of its arguments.
+pub trait ContinuousLaw: Send + Sync {
+    /// The motor voltage V_c, V.
+    fn voltage(&self, model: &Model, t: f64, y: &State, sp: &Setpoint) -> f64;
+}
+
+/// A user's [`ContinuousLaw`] shared by the systems that run it.
+#[derive(Clone)]
+pub struct CustomLaw(pub Arc<dyn ContinuousLaw>);
+
+impl fmt::Debug for CustomLaw {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("CustomLaw(..)")
+    }
+}
+
+/// Why a sampled law could not produce a voltage (e.g. a Python callback raised).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("the controller failed at t = {t} s: {message}")]
+pub struct ControlError {
+    /// Simulated time of the sample, s.
+    pub t: f64,
+    /// What went wrong.
+    pub message: String,
+}
+
+/// A sampled-data drive law with a zero-order hold: at t = 0, T, 2T, … it is given the
+/// measurements and returns the voltage held until the next sample.
+pub trait SampledLaw: Send {
+    /// The sample period T, s (> 0, finite).
+    fn period(&self) -> f64;
+
+    /// The voltage V_c to hold from the sample at `m.t`. A non-finite result is refused by the
+    /// simulator as an error at that time.
+    fn sample(&mut self, m: &Measurement) -> Result<f64, ControlError>;
+
+    /// The law's estimate of the bit speed at its last sample, rad/s, if it estimates one (an
+    /// observer); recorded as the `bit_speed_estimate` signal.
+    fn bit_speed_estimate(&self) -> Option<f64> {
+        None
+    }
+}
 
 /// Table 1 gains K_1..K_5 of Eq. 21.
 pub const TABLE1_GAINS: [f64; 5] = [-20.0, 10.0, 1.6, 5.7, 0.013];
@@ -48,33 +106,66 @@ impl Controller {
         Controller::StateFeedback { k: TABLE1_GAINS }
     }
 
-    /// V_c at time `t` for the internal state `y` (only φ, φ̇, φ_rt, φ̇_rt and I are read, which
-    /// have the same positions in the public and the internal order).
+    /// V_c for the internal state `y` at the setpoint `sp` (only φ, φ̇, φ_rt, φ̇_rt and I are
+    /// read, which have the same positions in the public and the internal order). With a
+    /// schedule, ω_d is ω_d(t) and ω_d t is ∫ω_d dt (`sp.angle`).
     #[inline]
-    pub fn voltage(&self, p: &Params, d: &Derived, t: f64, y: &SVector<f64, 11>) -> f64 {
-        let open = d.n_k_m * p.omega_d;
-        let phi = y[idx::PHI];
-        let phi_dot = y[idx::PHI_DOT];
-        let phi_rt = y[idx::PHI_RT];
-        let phi_rt_dot = y[idx::PHI_RT_DOT];
-        let current = y[idx::CURRENT];
+    pub fn voltage(&self, d: &Derived, sp: &Setpoint, y: &SVector<f64, 11>) -> f64 {
+        self.law(
+            d,
+            sp,
+            y[idx::PHI] - y[idx::PHI_RT],
+            y[idx::PHI_DOT],
+            y[idx::PHI_RT],
+            y[idx::PHI_RT_DOT],
+            y[idx::CURRENT],
+        )
+    }
+
+    /// V_c from what a sampled law measures: the top torque k_T (φ_rt − φ) stands for the
+    /// twist, the table angle, table speed, bit speed and current as measured.
+    pub fn voltage_measured(&self, d: &Derived, m: &Measurement) -> f64 {
+        self.law(
+            d,
+            &m.setpoint,
+            -m.top_torque / d.k_t,
+            m.bit_speed,
+            m.table_angle,
+            m.table_speed,
+            m.current,
+        )
+    }
+
+    /// The laws in terms of the twist φ − φ_rt, φ̇, φ_rt, φ̇_rt and I.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn law(
+        &self,
+        d: &Derived,
+        sp: &Setpoint,
+        twist: f64,
+        phi_dot: f64,
+        phi_rt: f64,
+        phi_rt_dot: f64,
+        current: f64,
+    ) -> f64 {
+        let omega_d = sp.omega_d;
+        let open = d.n_k_m * omega_d;
         match *self {
             Controller::OpenLoop => open,
             Controller::Voltage(v) => v,
             Controller::StateFeedback { k } => {
-                open - k[0] * (phi - phi_rt)
-                    - k[1] * (phi_rt - p.omega_d * t)
-                    - k[2] * (phi_rt_dot - p.omega_d)
-                    - k[3] * (phi_dot - p.omega_d)
+                open - k[0] * twist
+                    - k[1] * (phi_rt - sp.angle)
+                    - k[2] * (phi_rt_dot - omega_d)
+                    - k[3] * (phi_dot - omega_d)
                     - k[4] * current
             }
             Controller::Pi { kp, ki } => {
-                open - kp * (phi_rt_dot - p.omega_d) - ki * (phi_rt - p.omega_d * t)
+                open - kp * (phi_rt_dot - omega_d) - ki * (phi_rt - sp.angle)
             }
             Controller::TorqueFeedback { kp, ki, kt } => {
-                open - kp * (phi_rt_dot - p.omega_d)
-                    - ki * (phi_rt - p.omega_d * t)
-                    - kt * d.k_t * (phi_rt - phi)
+                open - kp * (phi_rt_dot - omega_d) - ki * (phi_rt - sp.angle) + kt * d.k_t * twist
             }
         }
     }
@@ -101,9 +192,38 @@ impl Controller {
     }
 }
 
+impl ContinuousLaw for Controller {
+    #[inline]
+    fn voltage(&self, model: &Model, _t: f64, y: &State, sp: &Setpoint) -> f64 {
+        Controller::voltage(self, &model.derived, sp, y)
+    }
+}
+
+/// A built-in law run as a sampled-data controller on measurements (`controller.period > 0`).
+#[derive(Clone, Copy, Debug)]
+pub struct SampledController {
+    /// The law.
+    pub law: Controller,
+    /// Sample period, s.
+    pub period: f64,
+    /// Appendix A quantities (k_T, n K_m) of the model it runs on.
+    pub derived: Derived,
+}
+
+impl SampledLaw for SampledController {
+    fn period(&self) -> f64 {
+        self.period
+    }
+
+    fn sample(&mut self, m: &Measurement) -> Result<f64, ControlError> {
+        Ok(self.law.voltage_measured(&self.derived, m))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::Params;
 
     #[test]
     fn eq21_terms() {
@@ -116,7 +236,12 @@ mod tests {
         y[idx::PHI_RT_DOT] = 12.0;
         y[idx::CURRENT] = 100.0;
         let t = 0.1;
-        let v = Controller::table1_state_feedback().voltage(&p, &d, t, &y);
+        let sp = Setpoint {
+            omega_d: p.omega_d,
+            angle: p.omega_d * t,
+            df_0: 0.0,
+        };
+        let v = Controller::table1_state_feedback().voltage(&d, &sp, &y);
         let open = 6.0 * 7.2 * 11.6;
         let want = open + 20.0 * (0.5 - 1.5)
             - 10.0 * (1.5 - 11.6 * t)
@@ -124,6 +249,6 @@ mod tests {
             - 5.7 * (10.0 - 11.6)
             - 0.013 * 100.0;
         assert!((v - want).abs() < 1e-12, "{v} vs {want}");
-        assert!((Controller::OpenLoop.voltage(&p, &d, t, &y) - open).abs() < 1e-12);
+        assert!((Controller::OpenLoop.voltage(&d, &sp, &y) - open).abs() < 1e-12);
     }
 }

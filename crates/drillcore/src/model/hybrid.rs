@@ -8,6 +8,7 @@ use crate::integrate::{Direction, Jump, System};
 
 use super::bit;
 use super::contact::WallContact;
+use super::drive::CustomLaw;
 use super::formation::{Formation, Interface};
 use super::log::{ContactMode, EventCounts, ModelEvent};
 use super::rhs::{accelerations, accelerations_into};
@@ -76,6 +77,8 @@ pub struct Drillstring {
     pub keep_log: bool,
     /// Events counted so far (also when `keep_log` is false).
     pub counts: EventCounts,
+    /// A user's continuous law, used instead of `model.options.controller` when set.
+    pub custom_law: Option<CustomLaw>,
 }
 
 impl Drillstring {
@@ -93,6 +96,7 @@ impl Drillstring {
             layer: 0,
             keep_log: true,
             counts: EventCounts::default(),
+            custom_law: None,
         }
     }
 
@@ -120,6 +124,7 @@ impl Drillstring {
             ModelEvent::TouchDown { .. } => c.touch_downs += 1,
             ModelEvent::ContactMode { .. } => c.contact_modes += 1,
             ModelEvent::LayerChange { .. } => c.layer_changes += 1,
+            ModelEvent::Setpoint { .. } => {}
         }
         if self.keep_log {
             self.log.push(e);
@@ -180,11 +185,30 @@ impl Drillstring {
         rhs_contact(&self.model, self.wall)
     }
 
-    /// Motor voltage at (t, y).
+    /// Motor voltage at (t, y): the custom law if one is set, else `model.options.controller`,
+    /// at the setpoint of `model.options.setpoints`.
     #[inline]
     pub fn voltage(&self, t: f64, y: &State) -> f64 {
         let m = &self.model;
-        m.options.controller.voltage(&m.params, &m.derived, t, y)
+        let sp = m.options.setpoints.at(&m.params, t);
+        match &self.custom_law {
+            None => m.options.controller.voltage(&m.derived, &sp, y),
+            Some(law) => law.0.voltage(m, t, y, &sp),
+        }
+    }
+
+    /// Logs that a setpoint schedule has a kink at `t` (the integration stops there).
+    pub fn note_setpoint(&mut self, t: f64) {
+        self.note(ModelEvent::Setpoint { t });
+    }
+
+    /// Free flight from `t` on (a state set from outside: [`Simulator::set_state`]
+    /// (super::Simulator::set_state)).
+    pub(crate) fn set_free(&mut self, t: f64) {
+        self.recent_impacts.clear();
+        if !matches!(self.wall, WallContact::Compliant { .. }) {
+            self.set_mode(t, WallContact::Free);
+        }
     }
 
     /// Reported contact mode at state `y`.
@@ -343,8 +367,15 @@ fn mode_of(w: WallContact) -> ContactMode {
 impl System<11> for Drillstring {
     #[inline]
     fn rhs(&self, t: f64, y: &SVector<f64, 11>, dy: &mut SVector<f64, 11>) {
+        let m = &self.model;
         let v_c = self.voltage(t, y);
-        accelerations_into(&self.model, t, y, v_c, self.contact(), dy);
+        accelerations_into(m, t, y, v_c, self.contact(), dy);
+        if !m.options.setpoints.f_0.is_empty() {
+            // A change of the applied WOB changes the hook load F̄ of Eq. 8 by as much (Eq. 6;
+            // docs/model.md, "Setpoint schedules").
+            let df_0 = m.options.setpoints.at(&m.params, t).df_0;
+            dy[idx::AX_DOT] += df_0 * m.inv.m_a;
+        }
     }
 
     fn n_events(&self) -> usize {

@@ -67,6 +67,11 @@ pub enum ModelEvent {
         /// Index of the layer entered (0 = top).
         layer: usize,
     },
+    /// A kink of a setpoint schedule (the integration stops and restarts there).
+    Setpoint {
+        /// Time, s.
+        t: f64,
+    },
 }
 
 impl ModelEvent {
@@ -77,7 +82,8 @@ impl ModelEvent {
             | ModelEvent::LiftOff { t }
             | ModelEvent::TouchDown { t }
             | ModelEvent::ContactMode { t, .. }
-            | ModelEvent::LayerChange { t, .. } => t,
+            | ModelEvent::LayerChange { t, .. }
+            | ModelEvent::Setpoint { t } => t,
         }
     }
 }

@@ -8,7 +8,9 @@
 //! * [`state`]: the public (polar) and internal (Cartesian) state orders and conversions;
 //! * [`bit`]: formation surface, WOB and TOB (Eqs. 7–14);
 //! * [`formation`]: homogeneous and layered formations (interfaces along depth);
-//! * [`drive`]: motor voltage laws ([`Controller`], Eq. 21);
+//! * [`drive`]: motor voltage laws ([`Controller`], Eq. 21) and the interfaces of a user's law
+//!   ([`ContinuousLaw`], [`SampledLaw`]);
+//! * [`setpoint`]: setpoint schedules ω_d(t), F_0(t); [`sensor`]: measurements and sensors;
 //! * [`observer`]: Eq. 21 on the estimate of a surface-measurement observer, in the loop;
 //! * [`contact`]: the collar/wall contact modes and the matrices shared by rhs and wall;
 //! * [`rhs`]: the equations of motion (Eqs. 1–6) as a pure function [`accelerations`];
@@ -16,6 +18,7 @@
 //! * [`hybrid`]: the hybrid system (modes, event functions, jump maps);
 //! * [`log`]: the event log; [`outputs`]: stored outputs and derived signals;
 //!   [`summary`]: the run summary;
+//! * [`simulator`]: the steppable [`Simulator`] (advance, inputs, state, events, summary);
 //! * [`simulate`](mod@simulate): whole runs, summary-only runs, the public-order derivative.
 //!
 //! Every modelling decision and reading of the paper is recorded in `docs/model.md`.
@@ -30,7 +33,10 @@ pub mod observer;
 pub mod outputs;
 pub mod params;
 pub mod rhs;
+pub mod sensor;
+pub mod setpoint;
 pub mod simulate;
+pub mod simulator;
 pub mod state;
 pub mod summary;
 pub mod wall;
@@ -42,23 +48,28 @@ use crate::integrate::{Cancel, Options, SolveError};
 
 pub use bit::TobModel;
 pub use contact::WallContact;
-pub use drive::{Controller, TABLE1_GAINS};
+pub use drive::{
+    ContinuousLaw, ControlError, Controller, CustomLaw, SampledController, SampledLaw, TABLE1_GAINS,
+};
 pub use formation::{Formation, Interface, Layer};
 pub use hybrid::Drillstring;
 pub use log::{ContactMode, EventCounts, ModelEvent};
 pub use observer::{
-    simulate_observed, simulate_observed_formation, ObservedDrillstring, ObserverController,
-    ObserverError, ObserverStart,
+    simulate_observed, simulate_observed_formation, simulate_observed_summary, ObservedDrillstring,
+    ObserverController, ObserverError, ObserverStart, SampledObserver,
 };
 pub use outputs::{output_times, Signals, Simulation};
 pub use params::{CriticalFrequencies, Derived, DragLength, Params};
 pub use rhs::{
     accelerations, accelerations_into, collar_kinetic_energy, total_energy, Forces, Rates,
 };
+pub use sensor::{Measurement, Sensor, SensorBank, Sensors};
+pub use setpoint::{Interpolation, Schedule, Setpoint, Setpoints};
 pub use simulate::{
     derivative, derivative_with, simulate, simulate_formation, simulate_summary,
     simulate_summary_with,
 };
+pub use simulator::{Drive, Recording, Simulator};
 pub use state::{to_internal, to_public, State, PUBLIC_NAMES};
 pub use summary::{RunSummary, Sample, Summary, SummaryAccumulator, STICK_SPEED};
 
@@ -94,6 +105,12 @@ pub enum ModelError {
     /// An observer matrix or gain of [`ObserverController`] is rejected.
     #[error(transparent)]
     InvalidObserver(#[from] ObserverError),
+    /// A sampled controller failed (e.g. a Python callback raised or returned a non-number).
+    #[error(transparent)]
+    Control(#[from] ControlError),
+    /// A state given to [`Simulator::set_state`] is not allowed.
+    #[error("invalid state: {0}")]
+    InvalidState(String),
     /// The integration failed; [`SolveError::time`] gives the time of the failure.
     #[error("integration failed: {0}")]
     Solve(#[from] SolveError),
@@ -104,6 +121,7 @@ impl ModelError {
     pub fn time(&self) -> Option<f64> {
         match self {
             ModelError::Solve(e) => e.time(),
+            ModelError::Control(e) => Some(e.t),
             _ => None,
         }
     }
@@ -141,13 +159,16 @@ impl ModelError {
                 }
                 c
             }
-            ModelError::Solve(_) => return None,
+            ModelError::Solve(_) | ModelError::Control(_) | ModelError::InvalidState(_) => {
+                return None
+            }
         })
     }
 
     /// A short machine-readable name: `invalid_config` for parameters, options and layers;
     /// for integration failures `step_size_too_small`, `too_many_steps`,
-    /// `event_accumulation`, `non_finite`, `interrupted` or `invalid_input`.
+    /// `event_accumulation`, `non_finite`, `interrupted` or `invalid_input`;
+    /// `controller_error` for a failed sampled controller, `invalid_state` for a rejected state.
     pub fn kind(&self) -> &'static str {
         use crate::integrate::SolveError as S;
         match self {
@@ -160,6 +181,8 @@ impl ModelError {
             ModelError::Solve(S::EventAccumulation { .. }) => "event_accumulation",
             ModelError::Solve(S::NonFinite { .. }) => "non_finite",
             ModelError::Solve(S::Interrupted { .. }) => "interrupted",
+            ModelError::Control(_) => "controller_error",
+            ModelError::InvalidState(_) => "invalid_state",
             ModelError::Solve(_) => "invalid_input",
         }
     }
@@ -244,6 +267,14 @@ impl Default for InitialConditions {
 pub struct ModelOptions {
     /// Motor voltage law. Default [`Controller::OpenLoop`].
     pub controller: Controller,
+    /// Sample period of the controller, s: 0 (the default) evaluates the law inside every
+    /// right-hand side; T > 0 runs it as a sampled-data law with a zero-order hold on what
+    /// `sensors` report ([`Simulator`]).
+    pub controller_period: f64,
+    /// What a sampled controller measures (ideal by default; only with `controller_period > 0`).
+    pub sensors: Sensors,
+    /// Setpoint schedules ω_d(t), F_0(t). Default constant (the parameters' ω_d and F_0).
+    pub setpoints: Setpoints,
     /// Reading of Eq. 11 (the friction arm). Default [`TobModel::RadiusScaled`].
     pub tob_model: TobModel,
     /// Reading of (A.6): the collar length of the drag c_h. Default [`DragLength::Diameter`].
@@ -307,8 +338,14 @@ impl ModelOptions {
         }
         self.controller.validate()?;
         let d = Derived::new(p);
-        let checks: [(&'static str, f64, bool, &'static str); 9] = [
+        let checks: [(&'static str, f64, bool, &'static str); 10] = [
             ("t_end", self.t_end, self.t_end > 0.0, "> 0"),
+            (
+                "controller_period",
+                self.controller_period,
+                self.controller_period >= 0.0,
+                ">= 0",
+            ),
             ("output_dt", self.output_dt, self.output_dt > 0.0, "> 0"),
             ("rtol", self.rtol, self.rtol > 0.0, "> 0"),
             ("atol", self.atol, self.atol > 0.0, "> 0"),
@@ -429,8 +466,11 @@ impl Model {
         params.validate()?;
         options.validate(&params)?;
         let derived = Derived::new(&params);
-        let x0 = bit::surface(&params, options.initial.phi) + params.f_0 / params.k_c;
-        let f_bar = derived.k_a * x0 + params.f_0;
+        // The hook load balances the WOB the run starts with (docs/model.md, "Setpoint
+        // schedules").
+        let f_00 = options.setpoints.initial(&params).f_0;
+        let x0 = bit::surface(&params, options.initial.phi) + f_00 / params.k_c;
+        let f_bar = derived.k_a * x0 + f_00;
         Ok(Self::with_derived(params, derived, options, f_bar))
     }
 
@@ -462,16 +502,20 @@ impl Model {
         let p = &self.params;
         let d = &self.derived;
         let ic = &self.options.initial;
+        // Steady rotation on bottom at the setpoints of t = 0 (docs/model.md, "Setpoint
+        // schedules"); the parameters' ω_d and F_0 without a schedule.
+        let start = self.options.setpoints.initial(p);
+        let (omega_d, f_0) = (start.omega_d, start.f_0);
         let mut y = State::zeros();
         let (s, c) = ic.theta.sin_cos();
         y[state::idx::X] = ic.r * c;
         y[state::idx::Y] = ic.r * s;
         y[state::idx::PHI] = ic.phi;
-        y[state::idx::PHI_DOT] = p.omega_d;
-        y[state::idx::PHI_RT] = ic.phi + d.c_v * p.omega_d / d.k_t;
-        y[state::idx::PHI_RT_DOT] = p.omega_d;
-        y[state::idx::CURRENT] = (d.c_v + p.c_rt) * p.omega_d / d.n_k_m;
-        y[state::idx::AX] = bit::surface(p, ic.phi) + p.f_0 / p.k_c;
+        y[state::idx::PHI_DOT] = omega_d;
+        y[state::idx::PHI_RT] = ic.phi + d.c_v * omega_d / d.k_t;
+        y[state::idx::PHI_RT_DOT] = omega_d;
+        y[state::idx::CURRENT] = (d.c_v + p.c_rt) * omega_d / d.n_k_m;
+        y[state::idx::AX] = bit::surface(p, ic.phi) + f_0 / p.k_c;
         y
     }
 }

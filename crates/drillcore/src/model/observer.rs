@@ -37,14 +37,18 @@
 use nalgebra::{SMatrix, SVector};
 use thiserror::Error;
 
-use crate::integrate::{self, Direction, Jump, System};
+use crate::integrate::{self, Direction, Jump, Stats, System};
 
 use super::contact::WallContact;
+use super::drive::{ControlError, SampledLaw};
 use super::hybrid::Drillstring;
 use super::outputs::{output_times, Simulation};
 use super::rhs::accelerations;
+use super::sensor::Measurement;
+use super::simulate::run_summary;
+use super::simulator::{Drive, Recording, Simulator};
 use super::state::{idx, State};
-use super::summary::SummaryAccumulator;
+use super::summary::{sample, RunSummary, Sample, SummaryAccumulator};
 use super::{Controller, Formation, Model, ModelError, ModelOptions, Params};
 
 /// Number of model states (the first components of [`ObservedState`]).
@@ -395,6 +399,98 @@ impl System<N_OBSERVED> for ObservedDrillstring {
     }
 }
 
+/// The observer-based LQR as a sampled-data law with sample period T: the observer of
+/// [`ObserverController`] discretized exactly for a zero-order hold of its inputs (u and the
+/// measurements held over the sample),
+///
+/// ```text
+/// ẑ_{k+1} = Φ ẑ_k + Γ (B u_k + w + L y_k),   Φ = e^{F T},  Γ = ∫_0^T e^{F s} ds,  F = A − L C,
+/// u_k = −K · ẑ_k[:5],   V_c = K_m n ω_d(t_k) + u_k
+/// ```
+///
+/// (a prediction estimator: the measurement of sample k acts from sample k + 1 on). Φ and Γ
+/// are one exponential of the block matrix [[F T, I T], [0, 0]]. The measurements are what the
+/// sensors report (`Measurement`), as deviations from the setpoint: y = (φ_rt − ∫ω_d,
+/// φ̇_rt − ω_d, I, top torque).
+#[derive(Clone, Debug)]
+pub struct SampledObserver {
+    observer: ObserverController,
+    phi: SMatrix<f64, N_OBS, N_OBS>,
+    gamma: SMatrix<f64, N_OBS, N_OBS>,
+    z: ObserverVector,
+    period: f64,
+    n_k_m: f64,
+    /// ω_d + ẑ_4 at the last sample, rad/s.
+    estimate: Option<f64>,
+}
+
+impl SampledObserver {
+    /// The law for `model` (its ẑ(0) by [`ObserverStart`]) sampled every `period` seconds.
+    pub fn new(
+        observer: ObserverController,
+        period: f64,
+        model: &Model,
+    ) -> Result<Self, ModelError> {
+        observer.validate()?;
+        if !(period.is_finite() && period > 0.0) {
+            return Err(ModelError::InvalidOption {
+                field: "controller.period",
+                value: period,
+                allowed: "> 0 and finite for a sampled law",
+            });
+        }
+        let f = observer.a - observer.l * observer.c;
+        let mut block = SMatrix::<f64, 12, 12>::zeros();
+        block
+            .fixed_view_mut::<N_OBS, N_OBS>(0, 0)
+            .copy_from(&(f * period));
+        block
+            .fixed_view_mut::<N_OBS, N_OBS>(0, N_OBS)
+            .copy_from(&(SMatrix::<f64, N_OBS, N_OBS>::identity() * period));
+        let e = block.exp();
+        let z = ObservedDrillstring::new(*model, observer).initial_estimate();
+        Ok(Self {
+            observer,
+            phi: e.fixed_view::<N_OBS, N_OBS>(0, 0).into_owned(),
+            gamma: e.fixed_view::<N_OBS, N_OBS>(0, N_OBS).into_owned(),
+            z,
+            period,
+            n_k_m: model.derived.n_k_m,
+            estimate: None,
+        })
+    }
+
+    /// The estimate ẑ for the next sample.
+    pub fn estimate(&self) -> &ObserverVector {
+        &self.z
+    }
+}
+
+impl SampledLaw for SampledObserver {
+    fn period(&self) -> f64 {
+        self.period
+    }
+
+    fn sample(&mut self, m: &Measurement) -> Result<f64, ControlError> {
+        let sp = &m.setpoint;
+        let y = Measurements::new(
+            m.table_angle - sp.angle,
+            m.table_speed - sp.omega_d,
+            m.current,
+            m.top_torque,
+        );
+        let o = &self.observer;
+        let u = o.input(&self.z);
+        self.estimate = Some(sp.omega_d + self.z[zidx::BIT_SPEED]);
+        self.z = self.phi * self.z + self.gamma * (o.b * u + o.w + o.l * y);
+        Ok(self.n_k_m * sp.omega_d + u)
+    }
+
+    fn bit_speed_estimate(&self) -> Option<f64> {
+        self.estimate
+    }
+}
+
 /// Runs the model under the observer-based controller.
 ///
 /// Like [`super::simulate()`] (same validation, initial state, outputs and failure reporting),
@@ -409,57 +505,145 @@ pub fn simulate_observed(
     simulate_observed_formation(params, opts, &Formation::Homogeneous, observer)
 }
 
-/// [`simulate_observed`] drilling `formation` (as [`super::simulate_formation`]).
+/// [`simulate_observed`] drilling `formation` (as [`super::simulate_formation`]). With
+/// `opts.controller_period > 0` the observer runs sampled ([`SampledObserver`]) on what
+/// `opts.sensors` report; `bit_speed_estimate` is then the estimate of the last sample.
 pub fn simulate_observed_formation(
     params: &Params,
     opts: &ModelOptions,
     formation: &Formation,
     observer: &ObserverController,
 ) -> Result<Simulation, ModelError> {
-    observer.validate()?;
-    let opts = ModelOptions {
-        controller: Controller::OpenLoop,
-        ..*opts
-    };
+    let opts = observer_options(opts, observer)?;
+    if opts.controller_period > 0.0 {
+        let drive = sampled_drive(params, &opts, formation, observer)?;
+        let mut sim = Simulator::new(params, &opts, formation, drive, Recording::Full)?;
+        // A failure is kept in the simulator and reported by `finish`.
+        let _ = sim.advance_to(opts.t_end);
+        return Ok(sim.finish());
+    }
     let inner = Drillstring::with_formation(params, &opts, formation)?;
-    let model = inner.model;
-    let mut sys = ObservedDrillstring::wrap(inner, *observer);
-    let y0 = sys.initial_state();
     let times = output_times(opts.t_end, opts.output_dt);
-    let iopts = opts.integrator_options::<N_OBSERVED>();
-
-    let mut sim = Simulation::with_capacity(times.len(), model.f_bar);
-    let mut acc = SummaryAccumulator::new(times.len(), params.omega_d);
+    let mut sim = Simulation::with_capacity(times.len(), inner.model.f_bar);
     let omega_d = params.omega_d;
-    let result = {
-        let sim = &mut sim;
-        integrate::solve(
-            &mut sys,
-            0.0,
-            y0,
-            opts.t_end,
-            &times,
-            &iopts,
-            &mut |s: &ObservedDrillstring, t, y| {
-                let z = ObservedDrillstring::estimate(y);
-                let x = ObservedDrillstring::model_state(y);
-                let v_c = s.voltage(&z);
-                let estimate = omega_d + z[zidx::BIT_SPEED];
-                acc.push(&sim.record_controlled(&s.inner, t, &x, v_c, estimate));
-            },
-        )
-    };
+    let (sys, acc, result) = run_continuous(inner, observer, &times, &mut |s, t, y| {
+        let z = ObservedDrillstring::estimate(y);
+        let x = ObservedDrillstring::model_state(y);
+        let estimate = omega_d + z[zidx::BIT_SPEED];
+        sim.record_controlled(&s.inner, t, &x, s.voltage(&z), estimate)
+    });
     match result {
-        Ok(outcome) => sim.stats = outcome.stats,
+        Ok(stats) => sim.stats = stats,
         Err(e) => sim.failure = Some(ModelError::Solve(e)),
     }
-    sim.events = std::mem::take(&mut sys.inner.log);
+    sim.events = sys.inner.log;
     sim.frictionless_fallbacks = sys.inner.frictionless_fallbacks;
     sim.summary = acc.finish(&sys.inner.counts);
     sim.failure = sim
         .failure
         .or_else(|| sim.summary.non_finite_failure(acc.t_last()));
     Ok(sim)
+}
+
+/// [`simulate_observed_formation`] keeping only the summary, every summary sample handed to
+/// `on_sample` (the batch engine's `lqr_observer`).
+pub fn simulate_observed_summary(
+    params: &Params,
+    opts: &ModelOptions,
+    formation: &Formation,
+    observer: &ObserverController,
+    on_sample: &mut dyn FnMut(usize, &Sample),
+) -> Result<RunSummary, ModelError> {
+    let opts = observer_options(opts, observer)?;
+    if opts.controller_period > 0.0 {
+        let drive = sampled_drive(params, &opts, formation, observer)?;
+        return run_summary(params, &opts, formation, drive, on_sample);
+    }
+    let mut inner = Drillstring::with_formation(params, &opts, formation)?;
+    inner.keep_log = false;
+    let times = output_times(opts.t_end, opts.output_dt);
+    let mut index = 0;
+    let (sys, acc, result) = run_continuous(inner, observer, &times, &mut |s, t, y| {
+        let x = sample(&s.inner, t, &ObservedDrillstring::model_state(y));
+        on_sample(index, &x);
+        index += 1;
+        x
+    });
+    let summary = acc.finish(&sys.inner.counts);
+    let (stats, failure) = match result {
+        Ok(stats) => match summary.non_finite_failure(acc.t_last()) {
+            None => (stats, None),
+            failure => (Stats::default(), failure),
+        },
+        Err(e) => (Stats::default(), Some(ModelError::Solve(e))),
+    };
+    Ok(RunSummary {
+        stats,
+        summary,
+        f_bar: sys.inner.model.f_bar,
+        frictionless_fallbacks: sys.inner.frictionless_fallbacks,
+        counts: sys.inner.counts,
+        final_layer: sys.inner.layer,
+        t_reached: acc.t_last(),
+        failure,
+    })
+}
+
+/// The options of an observer run: checked observer, the drive's own law unused.
+fn observer_options(
+    opts: &ModelOptions,
+    observer: &ObserverController,
+) -> Result<ModelOptions, ModelError> {
+    observer.validate()?;
+    Ok(ModelOptions {
+        controller: Controller::OpenLoop,
+        ..*opts
+    })
+}
+
+/// The sampled observer of a run with `opts.controller_period > 0`.
+fn sampled_drive(
+    params: &Params,
+    opts: &ModelOptions,
+    formation: &Formation,
+    observer: &ObserverController,
+) -> Result<Drive, ModelError> {
+    let model = Drillstring::with_formation(params, opts, formation)?.model;
+    let law = SampledObserver::new(*observer, opts.controller_period, &model)?;
+    Ok(Drive::Sampled {
+        law: Box::new(law),
+        sensors: opts.sensors,
+    })
+}
+
+/// Integrates the continuous observer loop over `times`; `out` records each output sample and
+/// returns the summary sample.
+fn run_continuous(
+    inner: Drillstring,
+    observer: &ObserverController,
+    times: &[f64],
+    out: &mut dyn FnMut(&ObservedDrillstring, f64, &ObservedState) -> Sample,
+) -> (
+    ObservedDrillstring,
+    SummaryAccumulator,
+    Result<Stats, integrate::SolveError>,
+) {
+    let opts = inner.model.options;
+    let mut sys = ObservedDrillstring::wrap(inner, *observer);
+    let y0 = sys.initial_state();
+    let iopts = opts.integrator_options::<N_OBSERVED>();
+    let mut acc = SummaryAccumulator::new(times.len());
+    let result = integrate::solve(
+        &mut sys,
+        0.0,
+        y0,
+        opts.t_end,
+        times,
+        &iopts,
+        &mut |s: &ObservedDrillstring, t, y| acc.push(&out(s, t, y)),
+    )
+    .map(|o| o.stats);
+    (sys, acc, result)
 }
 
 #[cfg(test)]

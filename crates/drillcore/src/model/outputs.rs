@@ -205,7 +205,10 @@ impl Simulation {
                 let contact = rhs_contact(m, self.wall[i].contact());
                 let v_c = match self.observed.v_c.get(i) {
                     Some(&v) => v,
-                    None => m.options.controller.voltage(&m.params, &m.derived, t, y),
+                    None => {
+                        let sp = m.options.setpoints.at(&m.params, t);
+                        m.options.controller.voltage(&m.derived, &sp, y)
+                    }
                 };
                 // In free flight the wall force is zero and only the bit forces are needed.
                 let (wob, tob, f_r) = match contact {

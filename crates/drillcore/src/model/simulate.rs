@@ -1,15 +1,13 @@
 //! Running the model: whole runs with stored outputs, summary-only runs, and the right-hand
 //! side in the public state order.
 
-use crate::integrate::{self, Stats};
-
 use super::contact::WallContact;
 use super::formation::Formation;
-use super::hybrid::Drillstring;
-use super::outputs::{output_times, Simulation};
+use super::outputs::Simulation;
 use super::rhs::accelerations;
-use super::state::{idx, to_internal, State};
-use super::summary::{sample, RunSummary, Sample, SummaryAccumulator};
+use super::simulator::{Drive, Recording, Simulator};
+use super::state::{idx, to_internal};
+use super::summary::{RunSummary, Sample};
 use super::{Model, ModelError, ModelOptions, Params};
 
 /// Runs the model: validates `params` and `opts` (an invalid configuration is an `Err`),
@@ -28,28 +26,10 @@ pub fn simulate_formation(
     opts: &ModelOptions,
     formation: &Formation,
 ) -> Result<Simulation, ModelError> {
-    let mut sys = Drillstring::with_formation(params, opts, formation)?;
-    let times = output_times(opts.t_end, opts.output_dt);
-    let mut sim = Simulation::with_capacity(times.len(), sys.model.f_bar);
-    let mut acc = SummaryAccumulator::new(times.len(), params.omega_d);
-    let result = {
-        let sim = &mut sim;
-        run(&mut sys, &times, &mut |s: &Drillstring, t, y| {
-            sim.record(s, t, y);
-            acc.push(&sample(s, t, y));
-        })
-    };
-    match result {
-        Ok(stats) => sim.stats = stats,
-        Err(e) => sim.failure = Some(ModelError::Solve(e)),
-    }
-    sim.events = std::mem::take(&mut sys.log);
-    sim.frictionless_fallbacks = sys.frictionless_fallbacks;
-    sim.summary = acc.finish(&sys.counts);
-    sim.failure = sim
-        .failure
-        .or_else(|| sim.summary.non_finite_failure(acc.t_last()));
-    Ok(sim)
+    let mut sim = Simulator::new(params, opts, formation, Drive::Options, Recording::Full)?;
+    // A failure is kept in the simulator and reported by `finish`.
+    let _ = sim.advance_to(opts.t_end);
+    Ok(sim.finish())
 }
 
 /// Runs `formation` like [`simulate_formation`] but keeps only the summary ([`RunSummary`]).
@@ -70,46 +50,20 @@ pub fn simulate_summary_with(
     formation: &Formation,
     on_sample: &mut dyn FnMut(usize, &Sample),
 ) -> Result<RunSummary, ModelError> {
-    let mut sys = Drillstring::with_formation(params, opts, formation)?;
-    sys.keep_log = false;
-    let times = output_times(opts.t_end, opts.output_dt);
-    let mut acc = SummaryAccumulator::new(times.len(), params.omega_d);
-    let mut index = 0;
-    let result = run(&mut sys, &times, &mut |s: &Drillstring, t, y| {
-        let x = sample(s, t, y);
-        acc.push(&x);
-        on_sample(index, &x);
-        index += 1;
-    });
-    let mut out = RunSummary {
-        f_bar: sys.model.f_bar,
-        frictionless_fallbacks: sys.frictionless_fallbacks,
-        counts: sys.counts,
-        final_layer: sys.layer,
-        t_reached: acc.t_last(),
-        ..Default::default()
-    };
-    match result {
-        Ok(stats) => out.stats = stats,
-        Err(e) => out.failure = Some(ModelError::Solve(e)),
-    }
-    out.summary = acc.finish(&sys.counts);
-    out.failure = out
-        .failure
-        .or_else(|| out.summary.non_finite_failure(acc.t_last()));
-    Ok(out)
+    run_summary(params, opts, formation, Drive::Options, on_sample)
 }
 
-/// Integrates `sys` from its initial state to `t_end` with the run's integrator options.
-fn run(
-    sys: &mut Drillstring,
-    times: &[f64],
-    out: &mut dyn FnMut(&Drillstring, f64, &State),
-) -> Result<Stats, integrate::SolveError> {
-    let opts = sys.model.options;
-    let y0 = sys.model.initial_state();
-    let iopts = opts.integrator_options::<11>();
-    integrate::solve(sys, 0.0, y0, opts.t_end, times, &iopts, out).map(|o| o.stats)
+/// [`simulate_summary_with`] closed by `drive` (the batch engine's observer-based LQR).
+pub fn run_summary(
+    params: &Params,
+    opts: &ModelOptions,
+    formation: &Formation,
+    drive: Drive,
+    on_sample: &mut dyn FnMut(usize, &Sample),
+) -> Result<RunSummary, ModelError> {
+    let mut sim = Simulator::new(params, opts, formation, drive, Recording::Summary)?;
+    let _ = sim.advance_with(opts.t_end, on_sample);
+    Ok(sim.finish_summary())
 }
 
 /// The model's derivative at (t, state) in public (polar) order, free flight (no wall force),
@@ -129,10 +83,8 @@ pub fn derivative(
 /// [`derivative`] for an already validated [`Model`] (F̄ from the model's initial state).
 pub fn derivative_with(model: &Model, t: f64, state_public: &[f64; 11]) -> [f64; 11] {
     let y = to_internal(state_public);
-    let v_c = model
-        .options
-        .controller
-        .voltage(&model.params, &model.derived, t, &y);
+    let sp = model.options.setpoints.at(&model.params, t);
+    let v_c = model.options.controller.voltage(&model.derived, &sp, &y);
     let dy = accelerations(model, t, &y, v_c, WallContact::Free).dy;
     let (r, rd, th, thd) = (
         state_public[0],

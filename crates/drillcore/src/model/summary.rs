@@ -175,6 +175,8 @@ pub struct Sample {
     pub axial: f64,
     /// Contact-mode code.
     pub contact_mode: u8,
+    /// The setpoint ω_d(t), rad/s (the reference of the table-speed deviation).
+    pub omega_d: f64,
 }
 
 /// The summary sample at (t, y) without the full right-hand side: the WOB is Eq. 9 exactly as
@@ -183,7 +185,9 @@ pub struct Sample {
 pub(crate) fn sample(s: &Drillstring, t: f64, y: &State) -> Sample {
     let m = &s.model;
     let wob = wob_at(m, y, || libm::sin(y[idx::PHI]));
+    let omega_d = m.options.setpoints.at(&m.params, t).omega_d;
     Sample {
+        omega_d,
         t,
         wob,
         bit_speed: y[idx::PHI_DOT],
@@ -207,7 +211,6 @@ pub(crate) fn top_torque(m: &Model, y: &State) -> f64 {
 #[derive(Clone, Copy, Debug)]
 pub struct SummaryAccumulator {
     half: usize,
-    omega_d: f64,
     n: usize,
     t_last: f64,
     peak_bit_speed: f64,
@@ -225,12 +228,10 @@ pub struct SummaryAccumulator {
 }
 
 impl SummaryAccumulator {
-    /// An empty accumulator for a run with `n_planned` output times at rotary speed
-    /// `omega_d`.
-    pub fn new(n_planned: usize, omega_d: f64) -> Self {
+    /// An empty accumulator for a run with `n_planned` output times.
+    pub fn new(n_planned: usize) -> Self {
         Self {
             half: n_planned / 2,
-            omega_d,
             n: 0,
             t_last: 0.0,
             peak_bit_speed: f64::NEG_INFINITY,
@@ -268,7 +269,7 @@ impl SummaryAccumulator {
             self.sum_bit_speed_last += s.bit_speed;
             self.n_last += 1;
         }
-        self.max_table_dev = self.max_table_dev.max((s.table_speed - self.omega_d).abs());
+        self.max_table_dev = self.max_table_dev.max((s.table_speed - s.omega_d).abs());
         self.n_wall += usize::from(s.contact_mode != 0);
         self.n += 1;
     }
