@@ -25,6 +25,14 @@ END = "<!-- schema:end -->"
 CLASSES = {
     "params": ("ParamsFields", "The Table 1 parameters (SI units); defaults are Table 1."),
     "controller": ("ControllerFields", "The ``[controller]`` section: the control law."),
+    "sensors": (
+        "SensorsFields",
+        "The ``[sensors]`` section: what a sampled-data controller measures.",
+    ),
+    "setpoint": (
+        "SetpointFields",
+        "The ``[setpoint]`` section: schedules of omega_d and F_0 over the run.",
+    ),
     "wall": ("WallFields", "The ``[wall]`` section: collar/borehole-wall contact."),
     "solver": ("SolverFields", "The ``[solver]`` section: adaptive Dormand-Prince settings."),
     "run": ("RunFields", "The ``[run]`` section: run length, output grid, initial offset."),
@@ -51,7 +59,14 @@ def _load_core():
 
 _drillcore = _load_core()
 
-PY_TYPES = {"real": "float", "integer": "int", "bool": "bool", "choice": "str"}
+PY_TYPES = {
+    "real": "float",
+    "integer": "int",
+    "bool": "bool",
+    "choice": "str",
+    # A schedule: [t, value] pairs, held as a tuple of tuples (a frozen dataclass field).
+    "points": "tuple[tuple[float, float], ...]",
+}
 
 
 def render() -> str:
@@ -115,6 +130,8 @@ def render() -> str:
             else:
                 typ = PY_TYPES[row["kind"]]
                 default = row["default"]
+                if row["kind"] == "points":
+                    default = tuple(tuple(p) for p in default)
             lines.append(f"    {row['name']}: {typ} = field(")
             lines.append(f"        default={default!r}, metadata={meta!r}")
             lines.append("    )")

@@ -57,6 +57,35 @@ FIELDS: tuple[dict[str, Any], ...] = (
     {'section': 'controller', 'name': 'kp', 'symbol': 'k_p', 'unit': 'V s/rad', 'doc': 'proportional gain on the table speed error (pi, torque_feedback)', 'hint': '', 'allowed': '>= 0 V s/rad', 'used_by': "('pi', 'torque_feedback')", 'default': 50.0, 'range': (0.0, None, True, True), 'kind': 'real'},
     {'section': 'controller', 'name': 'ki', 'symbol': 'k_i', 'unit': 'V/rad', 'doc': 'integral gain on the table angle error (pi, torque_feedback)', 'hint': '', 'allowed': '>= 0 V/rad', 'used_by': "('pi', 'torque_feedback')", 'default': 20.0, 'range': (0.0, None, True, True), 'kind': 'real'},
     {'section': 'controller', 'name': 'kt', 'symbol': 'k_t', 'unit': 'V/(N m)', 'doc': 'gain on the measured top torque (torque_feedback)', 'hint': '', 'allowed': '>= 0 V/(N m)', 'used_by': "('torque_feedback',)", 'default': 0.05, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'controller', 'name': 'period', 'symbol': 'T', 'unit': 's', 'doc': 'sample period of a sampled-data controller with zero-order hold; 0 = continuous (the law inside every right-hand side)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'table_angle_period', 'symbol': 'T_phi_rt', 'unit': 's', 'doc': 'sample period of the table angle phi_rt sensor (a multiple of controller.period; 0 = every controller sample)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'table_angle_delay', 'symbol': 'D_phi_rt', 'unit': 's', 'doc': 'delay of the table angle phi_rt measurement (a multiple of controller.period)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'table_angle_noise', 'symbol': 'sigma_phi_rt', 'unit': 'rad', 'doc': 'standard deviation of the additive Gaussian noise on the table angle phi_rt', 'hint': '', 'allowed': '>= 0 rad', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'table_angle_quantum', 'symbol': 'q_phi_rt', 'unit': 'rad', 'doc': 'quantization step of the table angle phi_rt (0 = none)', 'hint': '', 'allowed': '>= 0 rad', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'table_speed_period', 'symbol': 'T_dphi_rt', 'unit': 's', 'doc': 'sample period of the table speed dphi_rt sensor (a multiple of controller.period; 0 = every controller sample)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'table_speed_delay', 'symbol': 'D_dphi_rt', 'unit': 's', 'doc': 'delay of the table speed dphi_rt measurement (a multiple of controller.period)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'table_speed_noise', 'symbol': 'sigma_dphi_rt', 'unit': 'rad/s', 'doc': 'standard deviation of the additive Gaussian noise on the table speed dphi_rt', 'hint': '', 'allowed': '>= 0 rad/s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'table_speed_quantum', 'symbol': 'q_dphi_rt', 'unit': 'rad/s', 'doc': 'quantization step of the table speed dphi_rt (0 = none)', 'hint': '', 'allowed': '>= 0 rad/s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'current_period', 'symbol': 'T_I', 'unit': 's', 'doc': 'sample period of the motor current I sensor (a multiple of controller.period; 0 = every controller sample)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'current_delay', 'symbol': 'D_I', 'unit': 's', 'doc': 'delay of the motor current I measurement (a multiple of controller.period)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'current_noise', 'symbol': 'sigma_I', 'unit': 'A', 'doc': 'standard deviation of the additive Gaussian noise on the motor current I', 'hint': '', 'allowed': '>= 0 A', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'current_quantum', 'symbol': 'q_I', 'unit': 'A', 'doc': 'quantization step of the motor current I (0 = none)', 'hint': '', 'allowed': '>= 0 A', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'top_torque_period', 'symbol': 'T_T_top', 'unit': 's', 'doc': 'sample period of the top torque k_T (phi_rt - phi) sensor (a multiple of controller.period; 0 = every controller sample)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'top_torque_delay', 'symbol': 'D_T_top', 'unit': 's', 'doc': 'delay of the top torque k_T (phi_rt - phi) measurement (a multiple of controller.period)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'top_torque_noise', 'symbol': 'sigma_T_top', 'unit': 'N m', 'doc': 'standard deviation of the additive Gaussian noise on the top torque k_T (phi_rt - phi)', 'hint': '', 'allowed': '>= 0 N m', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'top_torque_quantum', 'symbol': 'q_T_top', 'unit': 'N m', 'doc': 'quantization step of the top torque k_T (phi_rt - phi) (0 = none)', 'hint': '', 'allowed': '>= 0 N m', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'bit_speed_period', 'symbol': 'T_dphi', 'unit': 's', 'doc': 'sample period of the bit speed dphi (downhole, by telemetry) sensor (a multiple of controller.period; 0 = every controller sample)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'bit_speed_delay', 'symbol': 'D_dphi', 'unit': 's', 'doc': 'delay of the bit speed dphi (downhole, by telemetry) measurement (a multiple of controller.period)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'bit_speed_noise', 'symbol': 'sigma_dphi', 'unit': 'rad/s', 'doc': 'standard deviation of the additive Gaussian noise on the bit speed dphi (downhole, by telemetry)', 'hint': '', 'allowed': '>= 0 rad/s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'bit_speed_quantum', 'symbol': 'q_dphi', 'unit': 'rad/s', 'doc': 'quantization step of the bit speed dphi (downhole, by telemetry) (0 = none)', 'hint': '', 'allowed': '>= 0 rad/s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'wob_period', 'symbol': 'T_F', 'unit': 's', 'doc': 'sample period of the weight on bit F (downhole, by telemetry) sensor (a multiple of controller.period; 0 = every controller sample)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'wob_delay', 'symbol': 'D_F', 'unit': 's', 'doc': 'delay of the weight on bit F (downhole, by telemetry) measurement (a multiple of controller.period)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'wob_noise', 'symbol': 'sigma_F', 'unit': 'N', 'doc': 'standard deviation of the additive Gaussian noise on the weight on bit F (downhole, by telemetry)', 'hint': '', 'allowed': '>= 0 N', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'wob_quantum', 'symbol': 'q_F', 'unit': 'N', 'doc': 'quantization step of the weight on bit F (downhole, by telemetry) (0 = none)', 'hint': '', 'allowed': '>= 0 N', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'sensors', 'name': 'seed', 'symbol': 'seed', 'unit': '', 'doc': 'seed of the sensor noise (one random stream per signal: the same seed, the same noise)', 'hint': '', 'allowed': 'an integer >= 0 and <= 4294967295', 'used_by': None, 'default': 0, 'bounds': (0, 4294967295), 'kind': 'integer'},
+    {'section': 'setpoint', 'name': 'omega_d', 'symbol': 'omega_d(t)', 'unit': 'rad/s', 'doc': 'schedule of the desired rotary table speed, [t, omega_d] pairs; [] = the constant params.omega_d', 'hint': 'rpm', 'allowed': 'a list of at most 16 pairs [t, value], t >= 0 s strictly increasing, value (0, 100] rad/s', 'used_by': None, 'default': [], 'range': (0.0, 100.0, False, True), 'max_points': 16, 'kind': 'points'},
+    {'section': 'setpoint', 'name': 'f_0', 'symbol': 'F_0(t)', 'unit': 'N', 'doc': 'schedule of the applied weight on bit, [t, F_0] pairs; [] = the constant params.f_0', 'hint': '', 'allowed': 'a list of at most 16 pairs [t, value], t >= 0 s strictly increasing, value >= 0 N', 'used_by': None, 'default': [], 'range': (0.0, None, True, True), 'max_points': 16, 'kind': 'points'},
+    {'section': 'setpoint', 'name': 'interpolation', 'symbol': 'interpolation', 'unit': '', 'doc': 'between the points of both schedules: linear (ramps) or step (value held from each t_i)', 'hint': '', 'allowed': "one of ('linear', 'step')", 'used_by': None, 'default': 'linear', 'choices': ['linear', 'step'], 'kind': 'choice'},
     {'section': 'wall', 'name': 'model', 'symbol': 'model', 'unit': '', 'doc': 'collar/borehole-wall contact: impact (Eqs. 15-17), compliant, none (no wall)', 'hint': '', 'allowed': "one of ('impact', 'compliant', 'none')", 'used_by': None, 'default': 'impact', 'choices': ['impact', 'compliant', 'none'], 'kind': 'choice'},
     {'section': 'wall', 'name': 'k_w', 'symbol': 'k_w', 'unit': 'N/m', 'doc': 'compliant wall stiffness', 'hint': '', 'allowed': '> 0 N/m', 'used_by': None, 'default': 100000000.0, 'range': (0.0, None, False, True), 'kind': 'real'},
     {'section': 'wall', 'name': 'c_w', 'symbol': 'c_w', 'unit': 'N s/m', 'doc': 'compliant wall damping (2.7e5: a restitution of about 0.5 at k_w = 1e8 N/m)', 'hint': '', 'allowed': '>= 0 N s/m', 'used_by': None, 'default': 270000.0, 'range': (0.0, None, True, True), 'kind': 'real'},
@@ -231,6 +260,105 @@ class ControllerFields:
     )
     kt: float | None = field(
         default=None, metadata={'symbol': 'k_t', 'unit': 'V/(N m)', 'doc': 'gain on the measured top torque (torque_feedback)', 'allowed': '>= 0 V/(N m)'}
+    )
+    period: float = field(
+        default=0.0, metadata={'symbol': 'T', 'unit': 's', 'doc': 'sample period of a sampled-data controller with zero-order hold; 0 = continuous (the law inside every right-hand side)', 'allowed': '>= 0 s'}
+    )
+
+
+@dataclass(frozen=True)
+class SensorsFields:
+    """The ``[sensors]`` section: what a sampled-data controller measures."""
+
+    table_angle_period: float = field(
+        default=0.0, metadata={'symbol': 'T_phi_rt', 'unit': 's', 'doc': 'sample period of the table angle phi_rt sensor (a multiple of controller.period; 0 = every controller sample)', 'allowed': '>= 0 s'}
+    )
+    table_angle_delay: float = field(
+        default=0.0, metadata={'symbol': 'D_phi_rt', 'unit': 's', 'doc': 'delay of the table angle phi_rt measurement (a multiple of controller.period)', 'allowed': '>= 0 s'}
+    )
+    table_angle_noise: float = field(
+        default=0.0, metadata={'symbol': 'sigma_phi_rt', 'unit': 'rad', 'doc': 'standard deviation of the additive Gaussian noise on the table angle phi_rt', 'allowed': '>= 0 rad'}
+    )
+    table_angle_quantum: float = field(
+        default=0.0, metadata={'symbol': 'q_phi_rt', 'unit': 'rad', 'doc': 'quantization step of the table angle phi_rt (0 = none)', 'allowed': '>= 0 rad'}
+    )
+    table_speed_period: float = field(
+        default=0.0, metadata={'symbol': 'T_dphi_rt', 'unit': 's', 'doc': 'sample period of the table speed dphi_rt sensor (a multiple of controller.period; 0 = every controller sample)', 'allowed': '>= 0 s'}
+    )
+    table_speed_delay: float = field(
+        default=0.0, metadata={'symbol': 'D_dphi_rt', 'unit': 's', 'doc': 'delay of the table speed dphi_rt measurement (a multiple of controller.period)', 'allowed': '>= 0 s'}
+    )
+    table_speed_noise: float = field(
+        default=0.0, metadata={'symbol': 'sigma_dphi_rt', 'unit': 'rad/s', 'doc': 'standard deviation of the additive Gaussian noise on the table speed dphi_rt', 'allowed': '>= 0 rad/s'}
+    )
+    table_speed_quantum: float = field(
+        default=0.0, metadata={'symbol': 'q_dphi_rt', 'unit': 'rad/s', 'doc': 'quantization step of the table speed dphi_rt (0 = none)', 'allowed': '>= 0 rad/s'}
+    )
+    current_period: float = field(
+        default=0.0, metadata={'symbol': 'T_I', 'unit': 's', 'doc': 'sample period of the motor current I sensor (a multiple of controller.period; 0 = every controller sample)', 'allowed': '>= 0 s'}
+    )
+    current_delay: float = field(
+        default=0.0, metadata={'symbol': 'D_I', 'unit': 's', 'doc': 'delay of the motor current I measurement (a multiple of controller.period)', 'allowed': '>= 0 s'}
+    )
+    current_noise: float = field(
+        default=0.0, metadata={'symbol': 'sigma_I', 'unit': 'A', 'doc': 'standard deviation of the additive Gaussian noise on the motor current I', 'allowed': '>= 0 A'}
+    )
+    current_quantum: float = field(
+        default=0.0, metadata={'symbol': 'q_I', 'unit': 'A', 'doc': 'quantization step of the motor current I (0 = none)', 'allowed': '>= 0 A'}
+    )
+    top_torque_period: float = field(
+        default=0.0, metadata={'symbol': 'T_T_top', 'unit': 's', 'doc': 'sample period of the top torque k_T (phi_rt - phi) sensor (a multiple of controller.period; 0 = every controller sample)', 'allowed': '>= 0 s'}
+    )
+    top_torque_delay: float = field(
+        default=0.0, metadata={'symbol': 'D_T_top', 'unit': 's', 'doc': 'delay of the top torque k_T (phi_rt - phi) measurement (a multiple of controller.period)', 'allowed': '>= 0 s'}
+    )
+    top_torque_noise: float = field(
+        default=0.0, metadata={'symbol': 'sigma_T_top', 'unit': 'N m', 'doc': 'standard deviation of the additive Gaussian noise on the top torque k_T (phi_rt - phi)', 'allowed': '>= 0 N m'}
+    )
+    top_torque_quantum: float = field(
+        default=0.0, metadata={'symbol': 'q_T_top', 'unit': 'N m', 'doc': 'quantization step of the top torque k_T (phi_rt - phi) (0 = none)', 'allowed': '>= 0 N m'}
+    )
+    bit_speed_period: float = field(
+        default=0.0, metadata={'symbol': 'T_dphi', 'unit': 's', 'doc': 'sample period of the bit speed dphi (downhole, by telemetry) sensor (a multiple of controller.period; 0 = every controller sample)', 'allowed': '>= 0 s'}
+    )
+    bit_speed_delay: float = field(
+        default=0.0, metadata={'symbol': 'D_dphi', 'unit': 's', 'doc': 'delay of the bit speed dphi (downhole, by telemetry) measurement (a multiple of controller.period)', 'allowed': '>= 0 s'}
+    )
+    bit_speed_noise: float = field(
+        default=0.0, metadata={'symbol': 'sigma_dphi', 'unit': 'rad/s', 'doc': 'standard deviation of the additive Gaussian noise on the bit speed dphi (downhole, by telemetry)', 'allowed': '>= 0 rad/s'}
+    )
+    bit_speed_quantum: float = field(
+        default=0.0, metadata={'symbol': 'q_dphi', 'unit': 'rad/s', 'doc': 'quantization step of the bit speed dphi (downhole, by telemetry) (0 = none)', 'allowed': '>= 0 rad/s'}
+    )
+    wob_period: float = field(
+        default=0.0, metadata={'symbol': 'T_F', 'unit': 's', 'doc': 'sample period of the weight on bit F (downhole, by telemetry) sensor (a multiple of controller.period; 0 = every controller sample)', 'allowed': '>= 0 s'}
+    )
+    wob_delay: float = field(
+        default=0.0, metadata={'symbol': 'D_F', 'unit': 's', 'doc': 'delay of the weight on bit F (downhole, by telemetry) measurement (a multiple of controller.period)', 'allowed': '>= 0 s'}
+    )
+    wob_noise: float = field(
+        default=0.0, metadata={'symbol': 'sigma_F', 'unit': 'N', 'doc': 'standard deviation of the additive Gaussian noise on the weight on bit F (downhole, by telemetry)', 'allowed': '>= 0 N'}
+    )
+    wob_quantum: float = field(
+        default=0.0, metadata={'symbol': 'q_F', 'unit': 'N', 'doc': 'quantization step of the weight on bit F (downhole, by telemetry) (0 = none)', 'allowed': '>= 0 N'}
+    )
+    seed: int = field(
+        default=0, metadata={'symbol': 'seed', 'unit': '', 'doc': 'seed of the sensor noise (one random stream per signal: the same seed, the same noise)', 'allowed': 'an integer >= 0 and <= 4294967295'}
+    )
+
+
+@dataclass(frozen=True)
+class SetpointFields:
+    """The ``[setpoint]`` section: schedules of omega_d and F_0 over the run."""
+
+    omega_d: tuple[tuple[float, float], ...] = field(
+        default=(), metadata={'symbol': 'omega_d(t)', 'unit': 'rad/s', 'doc': 'schedule of the desired rotary table speed, [t, omega_d] pairs; [] = the constant params.omega_d', 'allowed': 'a list of at most 16 pairs [t, value], t >= 0 s strictly increasing, value (0, 100] rad/s'}
+    )
+    f_0: tuple[tuple[float, float], ...] = field(
+        default=(), metadata={'symbol': 'F_0(t)', 'unit': 'N', 'doc': 'schedule of the applied weight on bit, [t, F_0] pairs; [] = the constant params.f_0', 'allowed': 'a list of at most 16 pairs [t, value], t >= 0 s strictly increasing, value >= 0 N'}
+    )
+    interpolation: str = field(
+        default='linear', metadata={'symbol': 'interpolation', 'unit': '', 'doc': 'between the points of both schedules: linear (ramps) or step (value held from each t_i)', 'allowed': "one of ('linear', 'step')"}
     )
 
 

@@ -9,6 +9,13 @@ Table 1 / default value)::
     [controller]      # kind = "open_loop" | "lqr" | "lqr_observer" | "pi" | "torque_feedback"
     kind = "lqr"
     gains = [-20.0, 10.0, 1.6, 5.7, 0.013]
+    period = 0.0      # s; > 0: sampled-data law with zero-order hold (0: continuous)
+    [sensors]         # <signal>_period, _delay, _noise, _quantum for table_angle, table_speed,
+                      # current, top_torque, bit_speed, wob (non-zero: controller.period > 0),
+                      # seed
+    [setpoint]        # omega_d, f_0 = [[t, value], ...] (empty: the constant of [params]),
+    omega_d = [[0.0, 2.0], [10.0, 11.6]]    # a 10 s start-up ramp
+    interpolation = "linear"                 # or "step"
     [wall]            # model = "impact" | "compliant" | "none"
     [solver]          # rtol, atol, max_step, event_samples, max_steps
     [run]             # t_end, dt, r0, theta0, phi0, max_samples
@@ -52,6 +59,8 @@ from ._schema import (
     ControllerFields,
     ModelFields,
     RunFields,
+    SensorsFields,
+    SetpointFields,
     SolverFields,
     WallFields,
 )
@@ -65,10 +74,14 @@ __all__ = [
     "ControllerConfig",
     "ModelConfig",
     "RunConfig",
+    "SensorsConfig",
+    "SetpointConfig",
     "SolverConfig",
     "WallConfig",
     "TOB_MODELS",
     "DRAG_LENGTHS",
+    "INTERPOLATIONS",
+    "SIGNALS",
     "FIG6_READING",
     "WALL_MODELS",
     "load",
@@ -85,6 +98,16 @@ CONTROLLER_KINDS: tuple[str, ...] = tuple(_schema_row("controller", "kind")["cho
 WALL_MODELS: tuple[str, ...] = tuple(_schema_row("wall", "model")["choices"])
 TOB_MODELS: tuple[str, ...] = tuple(_schema_row("model", "tob_model")["choices"])
 DRAG_LENGTHS: tuple[str, ...] = tuple(_schema_row("model", "drag_length")["choices"])
+INTERPOLATIONS: tuple[str, ...] = tuple(_schema_row("setpoint", "interpolation")["choices"])
+#: The measured signals of a sampled-data controller (``drillcore::model::sensor::SIGNALS``), in
+#: the order of the ``[sensors]`` keys.
+SIGNALS: tuple[str, ...] = tuple(
+    dict.fromkeys(
+        r["name"].removesuffix("_period")
+        for r in FIELDS
+        if r["section"] == "sensors" and r["name"].endswith("_period")
+    )
+)
 
 #: Default gains of the industry baselines (checked stable on the reduced model in the tests).
 PI_DEFAULTS = {"kp": _schema_row("controller", "kp")["default"],
@@ -156,6 +179,53 @@ class ControllerConfig(ControllerFields):
 
 
 @dataclass(frozen=True)
+class SensorsConfig(SensorsFields):
+    """What a sampled-data controller (``controller.period > 0``) measures: per signal of
+    :data:`SIGNALS` a sample period ``<signal>_period`` (s, a multiple of ``controller.period``;
+    0 = every controller sample), a delay ``<signal>_delay`` (s, a multiple of
+    ``controller.period``), the standard deviation ``<signal>_noise`` of additive Gaussian noise
+    and a quantization step ``<signal>_quantum`` (in the signal's unit; 0 = none), and the
+    ``seed`` of the noise (one stream per signal). All zero (the default) are ideal sensors; with
+    ``controller.period = 0`` they must be (checked by :class:`Config`)."""
+
+    def __post_init__(self) -> None:
+        check_section(self, "sensors")
+
+
+def _pairs(value: Any) -> Any:
+    """A schedule given as any sequence of pairs (a list of lists, a numpy array) as a list of
+    lists for the core; anything else is passed on for the core to reject."""
+    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [list(p) if isinstance(p, (list, tuple)) else p for p in value]
+    return value
+
+
+@dataclass(frozen=True)
+class SetpointConfig(SetpointFields):
+    """Setpoint schedules: ``omega_d`` (rad/s) and ``f_0`` (N), each a sequence of ``(t, value)``
+    pairs with strictly increasing t >= 0 s (at most 16), held at the first value before the
+    first point and at the last after the last; empty (the default) is the constant
+    ``params.omega_d`` / ``params.f_0``. ``interpolation`` (``"linear"`` ramps or ``"step"``s)
+    applies to both. Stored as tuples of ``(t, value)`` float pairs.
+
+    >>> SetpointConfig(omega_d=[[0, 2.0], [10, 11.6]]).omega_d
+    ((0.0, 2.0), (10.0, 11.6))
+    """
+
+    def __post_init__(self) -> None:
+        schedules = [f.name for f in dataclasses.fields(self)
+                     if _schema_row("setpoint", f.name)["kind"] == "points"]  # fmt: skip
+        for name in schedules:
+            object.__setattr__(self, name, _pairs(getattr(self, name)))
+        check_section(self, "setpoint")
+        for name in schedules:
+            points = tuple(tuple(float(x) for x in p) for p in getattr(self, name))
+            object.__setattr__(self, name, points)
+
+
+@dataclass(frozen=True)
 class WallConfig(WallFields):
     """Collar/borehole-wall contact. Restitution and friction are in :class:`Params`.
 
@@ -204,11 +274,18 @@ class ModelConfig(ModelFields):
 _SECTIONS: dict[str, type] = {
     "params": Params,
     "controller": ControllerConfig,
+    "sensors": SensorsConfig,
+    "setpoint": SetpointConfig,
     "wall": WallConfig,
     "solver": SolverConfig,
     "run": RunConfig,
     "model": ModelConfig,
 }
+
+
+def _plain(value: Any) -> Any:
+    """Tuples (gains, schedules and their pairs) as lists, the TOML arrays."""
+    return [_plain(v) for v in value] if isinstance(value, (tuple, list)) else value
 
 
 def _section_dict(section: Any) -> dict[str, Any]:
@@ -217,7 +294,7 @@ def _section_dict(section: Any) -> dict[str, Any]:
     for f in dataclasses.fields(section):
         value = getattr(section, f.name)
         if value is not None:
-            out[f.name] = list(value) if isinstance(value, tuple) else value
+            out[f.name] = _plain(value)
     return out
 
 
@@ -235,6 +312,8 @@ class Config:
     solver: SolverConfig = field(default_factory=SolverConfig)
     run: RunConfig = field(default_factory=RunConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
+    sensors: SensorsConfig = field(default_factory=SensorsConfig)
+    setpoint: SetpointConfig = field(default_factory=SetpointConfig)
 
     def __post_init__(self) -> None:
         from . import _drillcore
@@ -248,7 +327,7 @@ class Config:
                     allowed=cls.__name__,
                 )
         # The relations between sections (r0 inside the clearance, the output and step
-        # budgets), checked by the core.
+        # budgets, sensors against controller.period), checked by the core.
         _drillcore.check_config(self.to_core_dict())
 
     def __repr__(self) -> str:

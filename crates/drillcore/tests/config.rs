@@ -78,8 +78,16 @@ fn an_override_gets_the_message_of_a_single_run() {
         let good = base.get(key).unwrap().as_f64().unwrap();
         let ov = Overrides::new(&base, vec![(key.to_string(), vec![good, bad])]).unwrap();
         assert_eq!(ov.first_invalid(&base).unwrap(), (1, want.clone()));
-        let got =
-            run_overrides(&base, &ov, &CaseFormations::Same(Vec::new()), 1, None, None).unwrap();
+        let got = run_overrides(
+            &base,
+            &ov,
+            &CaseFormations::Same(Vec::new()),
+            1,
+            None,
+            None,
+            None,
+        )
+        .unwrap();
         assert!(got[0].ok());
         let failure = got[1].failure.as_ref().unwrap();
         assert_eq!(failure.kind(), "invalid_config");

@@ -1,7 +1,8 @@
 //! The run configuration: one schema for every parameter and option, validated once.
 //!
 //! A [`RunConfig`] is what a user configures — the Table 1 parameters and the `controller`,
-//! `wall`, `solver`, `run` and `model` sections of a TOML file — in SI units. Every key is a
+//! `sensors`, `setpoint`, `wall`, `solver`, `run` and `model` sections of a TOML file — in SI
+//! units. Every key is a
 //! [`Field`] of [`schema::FIELDS`]: its symbol, unit, allowed range, unit-slip hint and doc are
 //! written there once, and its default is the value in [`RunConfig::default`] (the paper's
 //! Table 1, open loop, 30 s, outputs every millisecond). A value enters a configuration only
@@ -30,9 +31,10 @@ pub use crate::input::{text, ConfigError, ErrorKind};
 pub use schema::{Field, Hint, Kind, Range, FIELDS, SECTIONS};
 pub use value::Value;
 
+use crate::model::sensor::SIGNALS;
 use crate::model::{
-    ContactOptions, Controller, Derived, DragLength, InitialConditions, ModelError, ModelOptions,
-    Params, TobModel, WallModel, TABLE1_GAINS,
+    ContactOptions, Controller, Derived, DragLength, InitialConditions, Interpolation, ModelError,
+    ModelOptions, Params, Schedule, Sensors, Setpoints, TobModel, WallModel, TABLE1_GAINS,
 };
 
 /// The control law of the motor voltage (the `controller.kind` key).
@@ -120,6 +122,15 @@ impl TobReading {
 /// The collar length of the drag (A.6) (the `model.drag_length` key).
 pub type DragReading = DragLength;
 
+/// How the setpoint schedules go from one point to the next (the `setpoint.interpolation` key).
+pub type InterpolationReading = Interpolation;
+
+/// The configuration names of [`Interpolation`], in the order of [`INTERPOLATIONS`].
+pub const INTERPOLATION_NAMES: [&str; 2] = ["linear", "step"];
+
+/// Every [`Interpolation`], in the order of [`INTERPOLATION_NAMES`].
+pub const INTERPOLATIONS: [Interpolation; 2] = [Interpolation::Linear, Interpolation::Step];
+
 /// The `[controller]` section.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControllerSection {
@@ -133,6 +144,29 @@ pub struct ControllerSection {
     pub ki: f64,
     /// Gain on the top torque, V/(N m) (`torque_feedback`).
     pub kt: f64,
+    /// Sample period of a sampled-data law with zero-order hold, s; 0: continuous (the law
+    /// inside every right-hand side).
+    pub period: f64,
+}
+
+/// The `[setpoint]` section: schedules of ω_d and F_0 (empty: the constants of `params`).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct SetpointSection {
+    /// ω_d(t), rad/s (empty: `params.omega_d`).
+    pub omega_d: Schedule,
+    /// F_0(t), N (empty: `params.f_0`).
+    pub f_0: Schedule,
+    /// Between the points, for both schedules.
+    pub interpolation: Interpolation,
+}
+
+impl SetpointSection {
+    /// Sets the interpolation of the section and of both schedules.
+    pub fn set_interpolation(&mut self, interpolation: Interpolation) {
+        self.interpolation = interpolation;
+        self.omega_d.interpolation = interpolation;
+        self.f_0.interpolation = interpolation;
+    }
 }
 
 /// The `[wall]` section.
@@ -204,6 +238,10 @@ pub struct RunConfig {
     pub params: Params,
     /// The control law.
     pub controller: ControllerSection,
+    /// What a sampled controller measures (used with `controller.period > 0` only).
+    pub sensors: Sensors,
+    /// Setpoint schedules.
+    pub setpoint: SetpointSection,
     /// The wall model.
     pub wall: WallSection,
     /// Integrator settings.
@@ -225,7 +263,10 @@ impl Default for RunConfig {
                 kp: 50.0,
                 ki: 20.0,
                 kt: 0.05,
+                period: 0.0,
             },
+            sensors: Sensors::default(),
+            setpoint: SetpointSection::default(),
             wall: WallSection {
                 model: WallKind::Impact,
                 k_w: 1e8,
@@ -390,14 +431,16 @@ impl RunConfig {
             .collect()
     }
 
-    /// Checks the relations between fields: those of each section, the initial offset
-    /// inside the clearance, the output grid within its budget and a largest step that does
-    /// not force more than [`MAX_STEPS_AT_MAX_STEP`] steps.
+    /// Checks the relations between fields: those of each section, the sensors against the
+    /// controller's sample period ([`RunConfig::check_sensors`]), the initial offset inside the
+    /// clearance, the output grid within its budget and a largest step that does not force
+    /// more than [`MAX_STEPS_AT_MAX_STEP`] steps.
     pub fn validate(&self) -> Result<(), ConfigError> {
         for section in SECTIONS {
             self.check_section(section)
                 .map_err(|e| e.with_prefix(section))?;
         }
+        self.check_sensors()?;
         let clearance = 0.5 * (self.params.d_h - self.params.d_o);
         let r = &self.run;
         if r.r0 >= clearance {
@@ -453,6 +496,82 @@ impl RunConfig {
         Ok(())
     }
 
+    /// The sensors against `controller.period`: with 0 (a continuous law, which sees the exact
+    /// state) every sensor must be ideal; with a period T > 0 every sensor period and delay must
+    /// be a whole multiple of T (relative tolerance [`SAMPLE_MULTIPLE_RTOL`]). Errors name the
+    /// first offending `sensors.*` key.
+    pub fn check_sensors(&self) -> Result<(), ConfigError> {
+        let period = self.controller.period;
+        for (signal, s) in SIGNALS.iter().zip(&self.sensors.signals) {
+            let settings = [
+                ("period", s.period),
+                ("delay", s.delay),
+                ("noise", s.noise),
+                ("quantum", s.quantum),
+            ];
+            for (what, v) in settings {
+                let key = format!("sensors.{signal}_{what}");
+                if period == 0.0 {
+                    if v != 0.0 {
+                        let mut e = ConfigError::value(
+                            &key,
+                            format!(
+                                "{key} = {} needs a sampled-data controller: sensors are \
+                                 modelled only with controller.period > 0 (controller.period \
+                                 = 0 is the continuous law, which sees the exact state); set \
+                                 controller.period or leave {key} at 0",
+                                text::repr(v)
+                            ),
+                            "0 with controller.period = 0",
+                        );
+                        e.number = Some(v);
+                        e.value = Some(text::repr(v));
+                        return Err(e);
+                    }
+                } else if what == "period" || what == "delay" {
+                    let k = (v / period).round();
+                    if (v - k * period).abs() > SAMPLE_MULTIPLE_RTOL * v.max(period) {
+                        let below = (v / period).floor().max(1.0);
+                        let mut e = ConfigError::value(
+                            &key,
+                            format!(
+                                "{key} = {} s is not a whole multiple of controller.period = {} \
+                                 s: sensors sample and delay in whole controller samples \
+                                 (allowed k * {} s, e.g. {} s or {} s)",
+                                text::repr(v),
+                                text::g(period),
+                                text::g(period),
+                                text::g(below * period),
+                                text::g((below + 1.0) * period)
+                            ),
+                            format!(
+                                "a whole multiple of controller.period = {} s",
+                                text::g(period)
+                            ),
+                        );
+                        e.number = Some(v);
+                        e.value = Some(text::repr(v));
+                        return Err(e);
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The setpoint schedules of the `[setpoint]` section (both constant by default).
+    pub fn setpoints(&self) -> Setpoints {
+        let s = &self.setpoint;
+        let (mut omega_d, mut f_0) = (s.omega_d, s.f_0);
+        omega_d.interpolation = s.interpolation;
+        f_0.interpolation = s.interpolation;
+        Setpoints {
+            omega_d,
+            f_0,
+            angle_offset: 0.0,
+        }
+    }
+
     /// The motor voltage law; for `lqr_observer` the law is applied to the observer's
     /// estimate, so this is the open loop and [`RunConfig::observer_gains`] holds the gains.
     pub fn controller_law(&self) -> Controller {
@@ -503,6 +622,9 @@ impl RunConfig {
         let s = &self.solver;
         ModelOptions {
             controller: self.controller_law(),
+            controller_period: self.controller.period,
+            sensors: self.sensors,
+            setpoints: self.setpoints(),
             tob_model: match self.model.tob_model {
                 TobReading::RadiusScaled => TobModel::RadiusScaled,
                 TobReading::Literal => TobModel::Literal,
@@ -561,6 +683,10 @@ impl Params {
 /// Most steps a run may be forced to take by `solver.max_step` (t_end / max_step): a smaller
 /// largest step is a slip that would run for minutes.
 pub const MAX_STEPS_AT_MAX_STEP: f64 = 1e7;
+
+/// Relative tolerance of "a whole multiple of `controller.period`" for sensor periods and
+/// delays.
+pub const SAMPLE_MULTIPLE_RTOL: f64 = 1e-9;
 
 /// Memory of one stored output sample of a single run (states, signals, mode), bytes.
 pub const BYTES_PER_SAMPLE: f64 = 420.0;
@@ -693,4 +819,245 @@ fn unknown(key: &str, section: &str, allowed: &[&str]) -> ConfigError {
         ),
         list,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::sensor::SIGNAL_UNITS;
+
+    fn pairs(points: &[(f64, f64)]) -> Value {
+        Value::List(
+            points
+                .iter()
+                .map(|&(t, v)| Value::List(vec![Value::Real(t), Value::Real(v)]))
+                .collect(),
+        )
+    }
+
+    fn sampled(period: f64) -> RunConfig {
+        let mut cfg = RunConfig::paper(ControllerKind::Pi);
+        cfg.controller.period = period;
+        cfg
+    }
+
+    #[test]
+    fn a_schedule_round_trips_and_reaches_the_model_options() {
+        let ramp = [(0.0, 5.0), (10.0, 11.6), (20.0, 11.6)];
+        let mut cfg = RunConfig::default();
+        cfg.set("setpoint.omega_d", &pairs(&ramp)).unwrap();
+        cfg.set("setpoint.f_0", &pairs(&[(5.0, 120e3)])).unwrap();
+        cfg.set("setpoint.interpolation", &Value::from("step"))
+            .unwrap();
+        cfg.validate().unwrap();
+        assert_eq!(cfg.get("setpoint.omega_d").unwrap(), pairs(&ramp));
+        assert_eq!(RunConfig::from_table(&cfg.to_table()).unwrap(), cfg);
+        let entries: Vec<(String, Value)> = FIELDS
+            .iter()
+            .filter(|f| f.is_used(&cfg))
+            .map(|f| (f.key(), f.get(&cfg)))
+            .collect();
+        assert_eq!(RunConfig::from_entries(&entries).unwrap(), cfg);
+        let sp = cfg.model_options().setpoints;
+        assert_eq!(sp.omega_d.points().collect::<Vec<_>>(), ramp);
+        assert_eq!(sp.omega_d.interpolation, Interpolation::Step);
+        assert_eq!(sp.f_0.interpolation, Interpolation::Step);
+        assert_eq!(sp.angle_offset, 0.0);
+        // The interpolation applies whichever key is set first.
+        let mut late = RunConfig::default();
+        late.set("setpoint.interpolation", &Value::from("step"))
+            .unwrap();
+        late.set("setpoint.omega_d", &pairs(&ramp)).unwrap();
+        late.set("setpoint.f_0", &pairs(&[(5.0, 120e3)])).unwrap();
+        assert_eq!(late, cfg);
+        // Empty schedules are the constants of the parameters, as before.
+        let default = RunConfig::default();
+        assert_eq!(default.model_options().setpoints, Setpoints::CONSTANT);
+        assert_eq!(
+            default.get("setpoint.omega_d").unwrap(),
+            Value::List(vec![])
+        );
+    }
+
+    #[cfg(feature = "toml")]
+    #[test]
+    fn a_toml_ramp_is_read_through_the_schema() {
+        let cfg = RunConfig::from_toml_str(
+            "[setpoint]\nomega_d = [[0, 2.0], [5.0, 11.6]]\ninterpolation = \"linear\"\n",
+        )
+        .unwrap();
+        let sp = cfg.setpoints();
+        assert_eq!(sp.omega_d.value(2.5, 0.0), 6.8);
+        let e = RunConfig::from_toml_str("[setpoint]\nomega_d = [[0, 2.0, 1.0]]\n").unwrap_err();
+        assert_eq!(e.key, "setpoint.omega_d");
+    }
+
+    #[test]
+    fn bad_schedules_name_the_key() {
+        let mut cfg = RunConfig::default();
+        let e = cfg
+            .set(
+                "setpoint.omega_d",
+                &pairs(&[(0.0, 5.0), (2.0, 6.0), (2.0, 7.0)]),
+            )
+            .unwrap_err();
+        assert_eq!(e.key, "setpoint.omega_d");
+        assert!(e.message.starts_with("setpoint.omega_d"), "{e}");
+        assert!(e.message.contains("increase strictly"), "{e}");
+        // A value outside the range of params.omega_d, with the unit-slip hint.
+        let e = cfg
+            .set("setpoint.omega_d", &pairs(&[(0.0, 110.0)]))
+            .unwrap_err();
+        assert_eq!(e.key, "setpoint.omega_d");
+        assert!(e.message.contains("setpoint.omega_d[0] value"), "{e}");
+        assert!(e.message.contains("(0, 100] rad/s"), "{e}");
+        assert!(e.message.contains("not rpm"), "{e}");
+        let e = cfg.set("setpoint.f_0", &pairs(&[(-1.0, 1e5)])).unwrap_err();
+        assert!(e.message.contains("setpoint.f_0[0] time"), "{e}");
+        let e = cfg.set("setpoint.f_0", &pairs(&[(0.0, -1.0)])).unwrap_err();
+        assert!(e.message.contains(">= 0 N"), "{e}");
+        // Shapes.
+        let three = Value::List(vec![Value::List(vec![
+            Value::Real(0.0),
+            Value::Real(1.0),
+            Value::Real(2.0),
+        ])]);
+        let e = cfg.set("setpoint.omega_d", &three).unwrap_err();
+        assert_eq!(e.key, "setpoint.omega_d");
+        assert!(
+            e.message.contains("setpoint.omega_d[0] must be a pair"),
+            "{e}"
+        );
+        assert!(e.message.contains("got 3 entries"), "{e}");
+        let e = cfg.set("setpoint.omega_d", &Value::Real(5.0)).unwrap_err();
+        assert!(
+            e.is_type_error() && e.message.contains("list of pairs"),
+            "{e}"
+        );
+        let text = Value::List(vec![Value::List(vec![Value::from("a"), Value::Real(1.0)])]);
+        let e = cfg.set("setpoint.omega_d", &text).unwrap_err();
+        assert!(
+            e.is_type_error() && e.message.contains("[0] time must be a real"),
+            "{e}"
+        );
+        let many: Vec<(f64, f64)> = (0..17).map(|i| (i as f64, 5.0)).collect();
+        let e = cfg.set("setpoint.omega_d", &pairs(&many)).unwrap_err();
+        assert_eq!(e.key, "setpoint.omega_d");
+        assert!(e.message.contains("17 points: at most 16"), "{e}");
+        // Nothing was written by a rejected value.
+        assert_eq!(cfg, RunConfig::default());
+    }
+
+    #[test]
+    fn sensors_need_a_sampled_controller() {
+        let mut cfg = RunConfig::default();
+        cfg.set("sensors.bit_speed_noise", &Value::Real(0.1))
+            .unwrap();
+        let e = cfg.validate().unwrap_err();
+        assert_eq!(e.key, "sensors.bit_speed_noise");
+        assert!(e.message.contains("controller.period > 0"), "{e}");
+        cfg.controller.period = 0.01;
+        cfg.validate().unwrap();
+        assert_eq!(cfg.sensors.signals[4].noise, 0.1);
+        // The seed alone is no sensor.
+        let mut seeded = RunConfig::default();
+        seeded.set("sensors.seed", &Value::Int(7)).unwrap();
+        seeded.validate().unwrap();
+        assert_eq!(seeded.sensors.seed, 7);
+        let e = seeded
+            .set("sensors.seed", &Value::Int(1 << 40))
+            .unwrap_err();
+        assert_eq!(e.key, "sensors.seed");
+    }
+
+    #[test]
+    fn sensor_periods_and_delays_are_whole_controller_samples() {
+        let mut cfg = sampled(0.01);
+        cfg.set("sensors.wob_delay", &Value::Real(0.03)).unwrap();
+        cfg.set("sensors.wob_period", &Value::Real(0.07)).unwrap();
+        cfg.set("sensors.top_torque_quantum", &Value::Real(7.3))
+            .unwrap();
+        cfg.validate().unwrap();
+        cfg.set("sensors.wob_delay", &Value::Real(0.015)).unwrap();
+        let e = cfg.validate().unwrap_err();
+        assert_eq!(e.key, "sensors.wob_delay");
+        assert!(
+            e.message
+                .contains("whole multiple of controller.period = 0.01"),
+            "{e}"
+        );
+        assert_eq!(e.number, Some(0.015));
+        let mut cfg = sampled(0.01);
+        cfg.set("sensors.table_speed_period", &Value::Real(0.025))
+            .unwrap();
+        assert_eq!(
+            cfg.validate().unwrap_err().key,
+            "sensors.table_speed_period"
+        );
+    }
+
+    #[test]
+    fn the_controller_period_reaches_the_model_options() {
+        let mut cfg = RunConfig::paper(ControllerKind::LqrObserver);
+        assert_eq!(cfg.model_options().controller_period, 0.0);
+        cfg.set("controller.period", &Value::Real(0.005)).unwrap();
+        cfg.validate().unwrap();
+        assert_eq!(cfg.model_options().controller_period, 0.005);
+        let e = cfg
+            .set("controller.period", &Value::Real(-1.0))
+            .unwrap_err();
+        assert_eq!(e.key, "controller.period");
+    }
+
+    #[test]
+    fn the_sensor_keys_are_the_signals_in_their_units() {
+        let fields: Vec<&Field> = schema::section_fields("sensors").collect();
+        assert_eq!(fields.len(), 4 * SIGNALS.len() + 1);
+        for (i, (signal, unit)) in SIGNALS.iter().zip(SIGNAL_UNITS).enumerate() {
+            let group = &fields[4 * i..4 * i + 4];
+            let names: Vec<&str> = group.iter().map(|f| f.name).collect();
+            let want: Vec<String> = ["period", "delay", "noise", "quantum"]
+                .iter()
+                .map(|q| format!("{signal}_{q}"))
+                .collect();
+            assert_eq!(names, want);
+            let units: Vec<&str> = group.iter().map(|f| f.unit).collect();
+            assert_eq!(units, ["s", "s", unit, unit], "{signal}");
+            // Each writes its own slot.
+            for (q, f) in group.iter().enumerate() {
+                let mut cfg = RunConfig::default();
+                f.assign(&mut cfg, &Value::Real(0.5)).unwrap();
+                let s = cfg.sensors.signals[i];
+                assert_eq!(
+                    [s.period, s.delay, s.noise, s.quantum][q],
+                    0.5,
+                    "{}",
+                    f.name
+                );
+                assert_eq!(
+                    cfg.sensors.signals.iter().filter(|s| !s.is_ideal()).count(),
+                    1
+                );
+            }
+        }
+        assert_eq!(fields[4 * SIGNALS.len()].name, "seed");
+    }
+
+    #[test]
+    fn a_schedule_is_not_a_per_case_override() {
+        use crate::batch::Overrides;
+        let base = RunConfig::default();
+        let e = Overrides::new(&base, vec![("setpoint.omega_d".into(), vec![5.0])]).unwrap_err();
+        assert_eq!(e.key, "setpoint.omega_d");
+        // A sample period and a sensor setting are numbers and can be swept.
+        let sampled = sampled(0.01);
+        Overrides::new(
+            &sampled,
+            vec![
+                ("controller.period".into(), vec![0.01, 0.02]),
+                ("sensors.wob_noise".into(), vec![0.0, 1e3]),
+            ],
+        )
+        .unwrap();
+    }
 }

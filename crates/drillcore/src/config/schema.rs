@@ -10,10 +10,22 @@ use std::f64::consts::PI;
 use super::value::Value;
 use super::ConfigError;
 use super::{ControllerKind, DragReading, RunConfig, TobReading, WallKind};
+use super::{INTERPOLATIONS, INTERPOLATION_NAMES};
 use crate::input::text::{g, g_prec, tuple};
+use crate::model::setpoint::MAX_POINTS;
+use crate::model::{Interpolation, Schedule};
 
 /// The sections of a configuration, in TOML order.
-pub const SECTIONS: [&str; 6] = ["params", "controller", "wall", "solver", "run", "model"];
+pub const SECTIONS: [&str; 8] = [
+    "params",
+    "controller",
+    "sensors",
+    "setpoint",
+    "wall",
+    "solver",
+    "run",
+    "model",
+];
 
 /// An interval of allowed values; `None` bounds are open to infinity.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -216,6 +228,19 @@ pub enum Kind {
         /// Writes the slot.
         set: fn(&mut RunConfig, [f64; 5]),
     },
+    /// A schedule: up to [`MAX_POINTS`] points `[t, value]`, the times t ≥ 0 s strictly
+    /// increasing, each value in `range` (checked by [`Schedule::new`]); empty: the constant of
+    /// the parameters. Not sweepable.
+    Points {
+        /// The allowed values (in the field's unit).
+        range: Range,
+        /// The interpolation the schedule is built with.
+        interpolation: fn(&RunConfig) -> Interpolation,
+        /// Reads the slot.
+        get: fn(&RunConfig) -> Schedule,
+        /// Writes the slot.
+        set: fn(&mut RunConfig, Schedule),
+    },
 }
 
 /// Which configurations use a field (a controller gain is used by some kinds only).
@@ -282,6 +307,12 @@ impl Field {
             Kind::Flag { get, .. } => Value::Bool(get(cfg)),
             Kind::Choice { names, get, .. } => Value::Text(names[get(cfg)].to_string()),
             Kind::Gains { get, .. } => Value::List(get(cfg).map(Value::Real).to_vec()),
+            Kind::Points { get, .. } => Value::List(
+                get(cfg)
+                    .points()
+                    .map(|(t, v)| Value::List(vec![Value::Real(t), Value::Real(v)]))
+                    .collect(),
+            ),
         }
     }
 
@@ -303,6 +334,11 @@ impl Field {
             Kind::Flag { .. } => "true or false".into(),
             Kind::Choice { names, .. } => format!("one of {}", tuple(names)),
             Kind::Gains { .. } => "a list of 5 finite numbers [K1, K2, K3, K4, K5]".into(),
+            Kind::Points { range, .. } => format!(
+                "a list of at most {MAX_POINTS} pairs [t, value], t >= 0 s strictly increasing, \
+                 value {}",
+                range.text(self.unit)
+            ),
         }
     }
 
@@ -435,8 +471,113 @@ impl Field {
                 }
                 set(cfg, k);
             }
+            Kind::Points {
+                range,
+                interpolation,
+                set,
+                ..
+            } => set(cfg, self.schedule(name, value, range, interpolation(cfg))?),
         }
         Ok(())
+    }
+
+    /// Reads a list of `[t, value]` pairs and builds its schedule with [`Schedule::new`], the
+    /// one check of the times and values.
+    fn schedule(
+        &self,
+        name: &str,
+        value: &Value,
+        range: Range,
+        interpolation: Interpolation,
+    ) -> Result<Schedule, ConfigError> {
+        let unit = if self.unit.is_empty() {
+            "dimensionless units"
+        } else {
+            self.unit
+        };
+        let shape = format!("[t, value] (t in s, value in {unit})");
+        let Value::List(items) = value else {
+            return Err(ConfigError::type_error(
+                name,
+                format!(
+                    "{name} must be a list of pairs {shape}, e.g. [[0.0, 5.0], [10.0, 11.6]], \
+                     got {} {}",
+                    value.type_name(),
+                    value.repr()
+                ),
+                self.allowed(),
+            ));
+        };
+        let mut points = Vec::with_capacity(items.len().min(MAX_POINTS + 1));
+        for (i, item) in items.iter().enumerate().take(MAX_POINTS + 1) {
+            let pair = match item {
+                Value::List(pair) if pair.len() == 2 => pair,
+                Value::List(other) => {
+                    let mut e = ConfigError::value(
+                        name,
+                        format!(
+                            "{name}[{i}] must be a pair {shape}, got {} entries {}",
+                            other.len(),
+                            item.repr()
+                        ),
+                        "a pair [t, value]",
+                    );
+                    e.value = Some(item.repr());
+                    return Err(e);
+                }
+                _ => {
+                    return Err(ConfigError::type_error(
+                        name,
+                        format!(
+                            "{name}[{i}] must be a pair {shape}, got {} {}",
+                            item.type_name(),
+                            item.repr()
+                        ),
+                        "a pair [t, value]",
+                    ))
+                }
+            };
+            let mut xy = [0.0; 2];
+            for (j, (slot, x)) in xy.iter_mut().zip(pair).enumerate() {
+                *slot = x.as_f64().ok_or_else(|| {
+                    let what = if j == 0 { "time" } else { "value" };
+                    let u = if j == 0 { "s" } else { unit };
+                    ConfigError::type_error(
+                        name,
+                        format!(
+                            "{name}[{i}] {what} must be a real number in {u}, got {} {}",
+                            x.type_name(),
+                            x.repr()
+                        ),
+                        "a real number",
+                    )
+                })?;
+            }
+            points.push((xy[0], xy[1]));
+        }
+        if items.len() > MAX_POINTS {
+            // Schedule::new names the limit; the points beyond it were not read.
+            points.resize(items.len(), (f64::NAN, f64::NAN));
+        }
+        let allowed = range.text(self.unit);
+        Schedule::new(
+            name,
+            &points,
+            interpolation,
+            |v| range.contains(v),
+            &allowed,
+        )
+        .map_err(|mut e| {
+            let hint = e
+                .number
+                .filter(|_| e.allowed == allowed)
+                .and_then(|v| self.hint.text(self.name, v));
+            if let Some(h) = hint {
+                e.message.push_str("; ");
+                e.message.push_str(&h);
+            }
+            e
+        })
     }
 
     /// Checks a real number: a number (not a boolean), finite, in `range`.
@@ -589,6 +730,55 @@ macro_rules! choice {
             used_by: None,
             effective: None,
         }
+    };
+}
+
+/// One setting `q` (period, delay, noise, quantum) of the sensor of signal `i` of
+/// [`SIGNALS`](crate::model::sensor::SIGNALS), `sensors.<signal>_<q>`.
+macro_rules! sensor {
+    ($q:ident, $i:literal, $signal:literal, $sym:literal, $unit:literal, $doc:expr) => {
+        Field {
+            section: "sensors",
+            name: concat!($signal, "_", stringify!($q)),
+            symbol: $sym,
+            unit: $unit,
+            doc: $doc,
+            hint: Hint::None,
+            kind: Kind::Real {
+                range: Range::NON_NEGATIVE,
+                get: |c| c.sensors.signals[$i].$q,
+                set: |c, v| c.sensors.signals[$i].$q = v,
+            },
+            used_by: None,
+            effective: None,
+        }
+    };
+}
+
+/// The doc of one setting of the sensor of the signal described as `$what`.
+macro_rules! sensor_docs {
+    (period, $what:literal) => {
+        concat!(
+            "sample period of the ",
+            $what,
+            " sensor (a multiple of controller.period; 0 = every controller sample)"
+        )
+    };
+    (delay, $what:literal) => {
+        concat!(
+            "delay of the ",
+            $what,
+            " measurement (a multiple of controller.period)"
+        )
+    };
+    (noise, $what:literal) => {
+        concat!(
+            "standard deviation of the additive Gaussian noise on the ",
+            $what
+        )
+    };
+    (quantum, $what:literal) => {
+        concat!("quantization step of the ", $what, " (0 = none)")
     };
 }
 
@@ -989,6 +1179,109 @@ pub static FIELDS: &[Field] = &[
         Some(KIND_TORQUE),
         "gain on the measured top torque (torque_feedback)"
     ),
+    real!(
+        controller.period,
+        "T",
+        "s",
+        Range::NON_NEGATIVE,
+        None,
+        "sample period of a sampled-data controller with zero-order hold; 0 = continuous (the law inside every right-hand side)"
+    ),
+    // Sensors of a sampled-data controller (drillcore::model::sensor; controller.period > 0)
+    // table_angle
+    sensor!(period, 0, "table_angle", "T_phi_rt", "s", sensor_docs!(period, "table angle phi_rt")),
+    sensor!(delay, 0, "table_angle", "D_phi_rt", "s", sensor_docs!(delay, "table angle phi_rt")),
+    sensor!(noise, 0, "table_angle", "sigma_phi_rt", "rad", sensor_docs!(noise, "table angle phi_rt")),
+    sensor!(quantum, 0, "table_angle", "q_phi_rt", "rad", sensor_docs!(quantum, "table angle phi_rt")),
+    // table_speed
+    sensor!(period, 1, "table_speed", "T_dphi_rt", "s", sensor_docs!(period, "table speed dphi_rt")),
+    sensor!(delay, 1, "table_speed", "D_dphi_rt", "s", sensor_docs!(delay, "table speed dphi_rt")),
+    sensor!(noise, 1, "table_speed", "sigma_dphi_rt", "rad/s", sensor_docs!(noise, "table speed dphi_rt")),
+    sensor!(quantum, 1, "table_speed", "q_dphi_rt", "rad/s", sensor_docs!(quantum, "table speed dphi_rt")),
+    // current
+    sensor!(period, 2, "current", "T_I", "s", sensor_docs!(period, "motor current I")),
+    sensor!(delay, 2, "current", "D_I", "s", sensor_docs!(delay, "motor current I")),
+    sensor!(noise, 2, "current", "sigma_I", "A", sensor_docs!(noise, "motor current I")),
+    sensor!(quantum, 2, "current", "q_I", "A", sensor_docs!(quantum, "motor current I")),
+    // top_torque
+    sensor!(period, 3, "top_torque", "T_T_top", "s", sensor_docs!(period, "top torque k_T (phi_rt - phi)")),
+    sensor!(delay, 3, "top_torque", "D_T_top", "s", sensor_docs!(delay, "top torque k_T (phi_rt - phi)")),
+    sensor!(noise, 3, "top_torque", "sigma_T_top", "N m", sensor_docs!(noise, "top torque k_T (phi_rt - phi)")),
+    sensor!(quantum, 3, "top_torque", "q_T_top", "N m", sensor_docs!(quantum, "top torque k_T (phi_rt - phi)")),
+    // bit_speed
+    sensor!(period, 4, "bit_speed", "T_dphi", "s", sensor_docs!(period, "bit speed dphi (downhole, by telemetry)")),
+    sensor!(delay, 4, "bit_speed", "D_dphi", "s", sensor_docs!(delay, "bit speed dphi (downhole, by telemetry)")),
+    sensor!(noise, 4, "bit_speed", "sigma_dphi", "rad/s", sensor_docs!(noise, "bit speed dphi (downhole, by telemetry)")),
+    sensor!(quantum, 4, "bit_speed", "q_dphi", "rad/s", sensor_docs!(quantum, "bit speed dphi (downhole, by telemetry)")),
+    // wob
+    sensor!(period, 5, "wob", "T_F", "s", sensor_docs!(period, "weight on bit F (downhole, by telemetry)")),
+    sensor!(delay, 5, "wob", "D_F", "s", sensor_docs!(delay, "weight on bit F (downhole, by telemetry)")),
+    sensor!(noise, 5, "wob", "sigma_F", "N", sensor_docs!(noise, "weight on bit F (downhole, by telemetry)")),
+    sensor!(quantum, 5, "wob", "q_F", "N", sensor_docs!(quantum, "weight on bit F (downhole, by telemetry)")),
+    Field {
+        section: "sensors",
+        name: "seed",
+        symbol: "seed",
+        unit: "",
+        doc: "seed of the sensor noise (one random stream per signal: the same seed, the same noise)",
+        hint: Hint::None,
+        kind: Kind::Count {
+            lo: 0,
+            hi: u32::MAX as usize,
+            get: |c| c.sensors.seed as usize,
+            set: |c, v| c.sensors.seed = v as u64,
+        },
+        used_by: None,
+        effective: None,
+    },
+    // Setpoint schedules (drillcore::model::setpoint)
+    Field {
+        section: "setpoint",
+        name: "omega_d",
+        symbol: "omega_d(t)",
+        unit: "rad/s",
+        doc: "schedule of the desired rotary table speed, [t, omega_d] pairs; [] = the constant params.omega_d",
+        hint: Hint::Rpm,
+        kind: Kind::Points {
+            range: Range::new(Some(0.0), Some(100.0), false, true),
+            interpolation: |c| c.setpoint.interpolation,
+            get: |c| c.setpoint.omega_d,
+            set: |c, s| c.setpoint.omega_d = s,
+        },
+        used_by: None,
+        effective: None,
+    },
+    Field {
+        section: "setpoint",
+        name: "f_0",
+        symbol: "F_0(t)",
+        unit: "N",
+        doc: "schedule of the applied weight on bit, [t, F_0] pairs; [] = the constant params.f_0",
+        hint: Hint::None,
+        kind: Kind::Points {
+            range: Range::NON_NEGATIVE,
+            interpolation: |c| c.setpoint.interpolation,
+            get: |c| c.setpoint.f_0,
+            set: |c, s| c.setpoint.f_0 = s,
+        },
+        used_by: None,
+        effective: None,
+    },
+    Field {
+        section: "setpoint",
+        name: "interpolation",
+        symbol: "interpolation",
+        unit: "",
+        doc: "between the points of both schedules: linear (ramps) or step (value held from each t_i)",
+        hint: Hint::None,
+        kind: Kind::Choice {
+            names: &INTERPOLATION_NAMES,
+            get: |c| c.setpoint.interpolation as usize,
+            set: |c, i| c.setpoint.set_interpolation(INTERPOLATIONS[i]),
+        },
+        used_by: None,
+        effective: None,
+    },
     // Wall
     choice!(wall.model: WallKind,
         "collar/borehole-wall contact: impact (Eqs. 15-17), compliant, none (no wall)"),
