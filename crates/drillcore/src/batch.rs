@@ -26,6 +26,7 @@ use crate::integrate::Cancel;
 use crate::model::formation::{resolve, LayerTemplate, LAYER_FIELDS};
 use crate::model::simulate::simulate_summary_with;
 use crate::model::summary::Sample;
+use crate::model::{simulate_observed_summary, ObserverController};
 use crate::model::{Formation, ModelError, ModelOptions, Params, RunSummary};
 
 /// One case of a batch.
@@ -37,6 +38,9 @@ pub struct Case {
     pub options: ModelOptions,
     /// The formation drilled.
     pub formation: Formation,
+    /// The observer of `lqr_observer` (its gains `k` those of the case); `None` for the other
+    /// laws.
+    pub observer: Option<ObserverController>,
 }
 
 impl Case {
@@ -46,6 +50,7 @@ impl Case {
             params,
             options,
             formation: Formation::Homogeneous,
+            observer: None,
         }
     }
 }
@@ -265,7 +270,11 @@ fn run_built(
                 }
             }
         };
-        simulate_summary_with(&case.params, &case.options, &case.formation, &mut keep)
+        let (p, o, f) = (&case.params, &case.options, &case.formation);
+        match &case.observer {
+            None => simulate_summary_with(p, o, f, &mut keep),
+            Some(obs) => simulate_observed_summary(p, o, f, obs, &mut keep),
+        }
     }));
     let (run, failure) = match outcome {
         Ok(Ok(run)) => {
@@ -557,26 +566,33 @@ impl CaseFormations {
 
 /// Runs the cases of `overrides` on `base` (summary only, in parallel), each with its
 /// formation from `formations`; a case whose configuration is invalid is recorded as
-/// `invalid_config` naming the key and its range. `lqr_observer` needs the observer (not yet
-/// in the batch engine) and is recorded as invalid. With `cancel` set, the cases still
-/// running stop at their next step (`interrupted`).
+/// `invalid_config` naming the key and its range. `lqr_observer` runs with `observer` (designed
+/// on the base parameters; each case's own Eq. 21 gains act on its estimate), which it needs.
+/// With `cancel` set, the cases still running stop at their next step (`interrupted`).
 pub fn run_overrides(
     base: &RunConfig,
     overrides: &Overrides,
     formations: &CaseFormations,
     threads: usize,
     series: Option<&SeriesSpec>,
+    observer: Option<&ObserverController>,
     cancel: Option<Cancel>,
 ) -> Result<Vec<CaseResult>, BatchError> {
     run_batch_series(overrides.n_cases(), threads, series, |i| {
         let cfg = overrides.case(base, i)?;
-        if cfg.observer_gains().is_some() {
-            return Err(ModelError::InvalidConfig(ConfigError::value(
-                "controller.kind",
-                "controller.kind = 'lqr_observer' does not run in the batch engine yet".into(),
-                "open_loop, lqr, pi, torque_feedback",
-            )));
-        }
+        let observer = match (cfg.observer_gains(), observer) {
+            (None, _) => None,
+            (Some(k), Some(obs)) => Some(ObserverController { k, ..*obs }),
+            (Some(_), None) => {
+                return Err(ModelError::InvalidConfig(ConfigError::value(
+                    "controller.kind",
+                    "controller.kind = 'lqr_observer' needs the observer matrices \
+                     (Config.observer_arrays() of the base configuration)"
+                        .into(),
+                    "lqr_observer with an observer, or another kind",
+                )));
+            }
+        };
         Ok(Case {
             formation: resolve(formations.template(i), &cfg.params),
             params: cfg.params,
@@ -584,6 +600,7 @@ pub fn run_overrides(
                 cancel,
                 ..cfg.model_options()
             },
+            observer,
         })
     })
 }

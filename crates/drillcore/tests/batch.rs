@@ -36,6 +36,7 @@ fn cases() -> Vec<Case> {
                 },
             ],
         },
+        observer: None,
     });
     out
 }
