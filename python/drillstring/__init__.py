@@ -19,6 +19,7 @@ from .params import Derived, Params
 if TYPE_CHECKING:  # what a type checker sees; at run time they come from __getattr__ below
     from .result import Result
     from .simulation import derivative, derived, initial_state, simulate
+    from .simulator import Measurement, Simulator
 
     __version__: str
 
@@ -28,8 +29,10 @@ __all__ = [
     "ConfigTypeError",
     "Derived",
     "IntegrationError",
+    "Measurement",
     "Params",
     "Result",
+    "Simulator",
     "__version__",
     "derivative",
     "derived",
@@ -48,6 +51,8 @@ _LAZY = {
     "derivative": "simulation",
     "initial_state": "simulation",
     "Result": "result",
+    "Simulator": "simulator",
+    "Measurement": "simulator",
 }
 
 

@@ -23,6 +23,7 @@ with k_c; F-bar of Eq. 8 stays: the applied hook load is unchanged); the event l
 message "invalid formation layer 1 `k_c` = ..." (``simulate_batch``).
 """
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -44,6 +45,43 @@ class Outputs:
         ``bit_speed_estimate``)."""
     def __len__(self) -> int: ...
 
+class Measurement:
+    """What a controller sees at a sample, SI units; ``bit_speed`` and ``wob`` are downhole."""
+
+    DOWNHOLE: tuple[str, str]
+    t: float
+    table_angle: float
+    table_speed: float
+    current: float
+    top_torque: float
+    bit_speed: float
+    wob: float
+    omega_d: float
+    angle: float
+    def to_dict(self) -> dict[str, float]: ...
+
+class Simulator:
+    """A run in progress (``drillstring.Simulator`` documents the operations)."""
+
+    t: float
+    t_end: float
+    def __init__(self, config: dict[str, Any], recording: str = "events") -> None: ...
+    def state(self) -> FloatArray: ...
+    def set_state(self, state: FloatArray) -> None: ...
+    def set_voltage(self, v: float) -> None: ...
+    def set_omega_d(self, omega_d: float) -> None: ...
+    def set_f_0(self, f_0: float) -> None: ...
+    def measurement(self) -> Measurement: ...
+    def sensed(self) -> Measurement | None: ...
+    def take_events(self) -> dict[str, Any]: ...
+    def summary(self) -> dict[str, Any]: ...
+    def stats(self) -> dict[str, int]: ...
+    def advance_to(self, t: float) -> None: ...
+    def run(
+        self, controller: Callable[[Measurement], float], period: float, until: float | None
+    ) -> None: ...
+    def finish(self) -> dict[str, Any]: ...
+
 def simulate(
     config: dict[str, Any], observer: dict[str, npt.ArrayLike] | None = None
 ) -> dict[str, Any]:
@@ -57,7 +95,7 @@ def simulate(
 
     Returns ``t`` (n,), ``state_names``, ``outputs`` (an :class:`Outputs`: ``states()``
     (n, 11) and ``signals()``, computed when called), ``events`` (columnar dict: ``kind`` in
-    ``"impact", "lift_off", "touch_down", "contact_mode", "layer_change"``, ``t``,
+    ``"impact", "lift_off", "touch_down", "contact_mode", "layer_change", "setpoint"``, ``t``,
     ``approach_velocity``, ``p_r``, ``p_theta``, ``rolling``, ``from``, ``to``, ``layer``;
     entries that do not apply are
     NaN / None), ``stats``, ``summary``, ``f_bar`` and ``failure`` (None or a dict ``kind``,
@@ -101,8 +139,10 @@ def simulate_batch(
     threads: int = 0,
     formation: dict[str, npt.ArrayLike] | None = None,
     series: dict[str, Any] | None = None,
+    observer: dict[str, npt.ArrayLike] | None = None,
 ) -> dict[str, Any]:
-    """Run many summary-only cases in parallel (rayon, GIL released).
+    """Run many summary-only cases in parallel (rayon, GIL released). ``observer``: the
+    matrices of ``Config.observer_arrays()`` of the base, required for ``lqr_observer``.
 
     Parameters
     ----------

@@ -650,13 +650,18 @@ def _run_engine(
     formation: Mapping[str, np.ndarray] | None,
     threads: int,
     series: Mapping[str, Any] | None = None,
+    observer: Mapping[str, np.ndarray] | None = None,
 ) -> dict[str, Any]:
     """One batch call: ``_drillcore.simulate_batch`` (rayon, GIL released; see
-    ``_drillcore.pyi``)."""
+    ``_drillcore.pyi``). ``observer``: the matrices of ``lqr_observer``, designed on the base
+    parameters (``Config.observer_arrays()``); each case's gains act on its estimate."""
     from . import _drillcore
 
-    extra = {} if series is None else {"series": {"signals": list(series["signals"]),
-                                                   "every": series["every"]}}  # fmt: skip
+    extra: dict[str, Any] = {}
+    if series is not None:
+        extra["series"] = {"signals": list(series["signals"]), "every": series["every"]}
+    if observer:
+        extra["observer"] = dict(observer)
     return _drillcore.simulate_batch(
         dict(base), dict(overrides), threads, formation=formation, **extra
     )
@@ -700,6 +705,7 @@ def run_chunk(spec: Mapping[str, Any], chunk: int, threads: int = 0) -> pa.Table
         _engine_formation(study, inputs),
         threads,
         study.series,
+        study.base.observer_arrays(),
     )
     return _to_table(study, inputs, outputs)
 

@@ -127,9 +127,10 @@ fn formation_arg(arg: &Bound<'_, PyAny>) -> PyResult<(CaseFormations, Option<usi
 
 /// Runs many summary-only cases in parallel: the flat config `base`, per-case `overrides`
 /// (key → float array of length n_cases, validated per case as a single run would be) and an
-/// optional per-case layered `formation`. Returns columnar arrays (see `_drillcore.pyi`).
+/// optional per-case layered `formation`; `observer` (`Config.observer_arrays()` of the base)
+/// for `lqr_observer`. Returns columnar arrays (see `_drillcore.pyi`).
 #[pyfunction]
-#[pyo3(signature = (base, overrides, threads = 0, formation = None, series = None))]
+#[pyo3(signature = (base, overrides, threads = 0, formation = None, series = None, observer = None))]
 pub fn simulate_batch<'py>(
     py: Python<'py>,
     base: &Bound<'py, PyDict>,
@@ -137,8 +138,24 @@ pub fn simulate_batch<'py>(
     threads: usize,
     formation: Option<&Bound<'py, PyAny>>,
     series: Option<&Bound<'py, PyDict>>,
+    observer: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let cfg = run_config(base)?;
+    let observer = match (observer.filter(|o| !o.is_empty()), cfg.observer_gains()) {
+        (Some(obs), Some(k)) => Some(crate::observer::observer_config(obs, k)?),
+        (Some(_), None) => {
+            let e = ConfigError::value(
+                "controller.kind",
+                format!(
+                    "observer matrices were given but controller.kind = '{}' does not use them",
+                    cfg.controller.kind.name()
+                ),
+                "lqr_observer",
+            );
+            return Err(config_err(py, &e));
+        }
+        (None, _) => None,
+    };
     let mut columns = Vec::with_capacity(overrides.len());
     for (key, v) in overrides.iter() {
         let key: String = key.extract()?;
@@ -172,7 +189,15 @@ pub fn simulate_batch<'py>(
     };
     let spec = series.map(|d| read_series(d, &ov)).transpose()?;
     let results = crate::interrupt::detached(py, |cancel| {
-        run_overrides(&cfg, &ov, &formations, threads, spec.as_ref(), cancel)
+        run_overrides(
+            &cfg,
+            &ov,
+            &formations,
+            threads,
+            spec.as_ref(),
+            observer.as_ref(),
+            cancel,
+        )
     })?
     .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     let out = columns_of(py, &results)?;

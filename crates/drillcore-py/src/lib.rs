@@ -12,6 +12,7 @@ mod convert;
 mod interrupt;
 mod observer;
 mod outputs;
+mod simulator;
 
 use drillcore::config::{self, schema, RunConfig};
 use drillcore::model::formation::resolve;
@@ -159,7 +160,8 @@ fn derived<'py>(py: Python<'py>, config: &Bound<'py, PyDict>) -> PyResult<Bound<
 }
 
 /// The schema: one dict per key (`section`, `name`, `symbol`, `unit`, `doc`, `kind`,
-/// `default`, `allowed`, `range` `(lo, hi, lo_inclusive, hi_inclusive)` for reals, `choices`
+/// `default`, `allowed`, `range` `(lo, hi, lo_inclusive, hi_inclusive)` for reals and for the
+/// values of schedules, `max_points` for schedules (`points`: lists of `[t, value]`), `choices`
 /// for choices, `bounds` for integers, `hint`, `used_by`).
 #[pyfunction]
 fn config_schema(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
@@ -193,6 +195,14 @@ fn config_schema(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
                 "choice"
             }
             schema::Kind::Gains { .. } => "gains",
+            schema::Kind::Points { range, .. } => {
+                d.set_item(
+                    "range",
+                    (range.lo, range.hi, range.lo_inclusive, range.hi_inclusive),
+                )?;
+                d.set_item("max_points", drillcore::model::setpoint::MAX_POINTS)?;
+                "points"
+            }
         };
         d.set_item("kind", kind)?;
         rows.append(d)?;
@@ -286,5 +296,7 @@ fn _drillcore(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(batch_names, m)?)?;
     m.add_function(wrap_pyfunction!(batch::simulate_batch, m)?)?;
     m.add_class::<outputs::Outputs>()?;
+    m.add_class::<simulator::PySimulator>()?;
+    m.add_class::<simulator::PyMeasurement>()?;
     Ok(())
 }

@@ -108,7 +108,8 @@ pub fn simulation_to_dict(py: Python<'_>, sim: Simulation) -> PyResult<Bound<'_,
     Ok(out)
 }
 
-fn events_to_dict<'py>(py: Python<'py>, events: &[ModelEvent]) -> PyResult<Bound<'py, PyDict>> {
+/// The event log as columns (`kind`, `t`, and the fields of each kind, NaN/None elsewhere).
+pub fn events_to_dict<'py>(py: Python<'py>, events: &[ModelEvent]) -> PyResult<Bound<'py, PyDict>> {
     let n = events.len();
     let mut kind = Vec::with_capacity(n);
     let mut t = Vec::with_capacity(n);
@@ -146,6 +147,7 @@ fn events_to_dict<'py>(py: Python<'py>, events: &[ModelEvent]) -> PyResult<Bound
                 layer[i] = Some(k);
                 "layer_change"
             }
+            ModelEvent::Setpoint { .. } => "setpoint",
         });
     }
     let d = PyDict::new(py);

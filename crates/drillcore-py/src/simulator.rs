@@ -1,0 +1,398 @@
+//! `Simulator`: the core's steppable simulation ([`drillcore::model::Simulator`]) on numpy
+//! arrays, and a Python callable run as the core's sampled law. Between samples the core
+//! integrates with the GIL released; the callable is called with the GIL held.
+
+use std::sync::{Arc, Mutex, MutexGuard};
+
+use drillcore::model::formation::resolve;
+use drillcore::model::{
+    self, ControlError, Drive, Measurement, ModelError, Recording, SampledLaw, Sensors,
+};
+use numpy::{PyArray1, PyReadonlyArray1};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{config_err, model_err, run_config};
+use crate::{batch, interrupt, outputs};
+
+/// What a controller sees at a sample (`drillstring.Measurement`): SI units; `bit_speed` and
+/// `wob` are downhole signals (`Measurement.DOWNHOLE`).
+#[pyclass(frozen, module = "drillstring._drillcore", name = "Measurement")]
+#[derive(Clone, Copy)]
+pub struct PyMeasurement {
+    /// Simulated time, s.
+    #[pyo3(get)]
+    t: f64,
+    /// Rotary table angle φ_rt, rad.
+    #[pyo3(get)]
+    table_angle: f64,
+    /// Rotary table speed φ̇_rt, rad/s.
+    #[pyo3(get)]
+    table_speed: f64,
+    /// Motor current I, A.
+    #[pyo3(get)]
+    current: f64,
+    /// Top torque k_T (φ_rt − φ), N m.
+    #[pyo3(get)]
+    top_torque: f64,
+    /// Bit speed φ̇, rad/s (downhole).
+    #[pyo3(get)]
+    bit_speed: f64,
+    /// Weight on bit, N (downhole).
+    #[pyo3(get)]
+    wob: f64,
+    /// Desired rotary speed ω_d(t), rad/s.
+    #[pyo3(get)]
+    omega_d: f64,
+    /// Reference angle ∫ω_d dt of Eq. 21, rad.
+    #[pyo3(get)]
+    angle: f64,
+}
+
+impl From<&Measurement> for PyMeasurement {
+    fn from(m: &Measurement) -> Self {
+        Self {
+            t: m.t,
+            table_angle: m.table_angle,
+            table_speed: m.table_speed,
+            current: m.current,
+            top_torque: m.top_torque,
+            bit_speed: m.bit_speed,
+            wob: m.wob,
+            omega_d: m.setpoint.omega_d,
+            angle: m.setpoint.angle,
+        }
+    }
+}
+
+#[pymethods]
+impl PyMeasurement {
+    /// The downhole signals (slow telemetry on a real rig).
+    #[classattr]
+    const DOWNHOLE: (&'static str, &'static str) = ("bit_speed", "wob");
+
+    /// The fields as a dict.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("t", self.t)?;
+        d.set_item("table_angle", self.table_angle)?;
+        d.set_item("table_speed", self.table_speed)?;
+        d.set_item("current", self.current)?;
+        d.set_item("top_torque", self.top_torque)?;
+        d.set_item("bit_speed", self.bit_speed)?;
+        d.set_item("wob", self.wob)?;
+        d.set_item("omega_d", self.omega_d)?;
+        d.set_item("angle", self.angle)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Measurement(t={}, table_angle={}, table_speed={}, current={}, top_torque={}, \
+             bit_speed={}, wob={}, omega_d={}, angle={})",
+            self.t,
+            self.table_angle,
+            self.table_speed,
+            self.current,
+            self.top_torque,
+            self.bit_speed,
+            self.wob,
+            self.omega_d,
+            self.angle
+        )
+    }
+}
+
+/// A Python callable `controller(m: Measurement) -> float` as the core's sampled law. A raised
+/// exception (or a return that is not a number) is kept, to be raised again by `run` with the
+/// simulated time, and ends the run as a [`ControlError`].
+struct PyLaw {
+    controller: Py<PyAny>,
+    period: f64,
+    error: Arc<Mutex<Option<PyErr>>>,
+}
+
+impl SampledLaw for PyLaw {
+    fn period(&self) -> f64 {
+        self.period
+    }
+
+    fn sample(&mut self, m: &Measurement) -> Result<f64, ControlError> {
+        Python::attach(|py| {
+            let fail = |err: PyErr, message: String| {
+                *lock(&self.error) = Some(err);
+                Err(ControlError { t: m.t, message })
+            };
+            if let Err(e) = py.check_signals() {
+                return fail(e, "interrupted".into());
+            }
+            let arg = match Bound::new(py, PyMeasurement::from(m)) {
+                Ok(a) => a,
+                Err(e) => return fail(e, "could not build the measurement".into()),
+            };
+            let out = match self.controller.bind(py).call1((arg,)) {
+                Ok(out) => out,
+                Err(e) => {
+                    let message = format!("the controller raised {e}");
+                    return fail(e, message);
+                }
+            };
+            match out.extract::<f64>() {
+                Ok(v) if !out.is_instance_of::<pyo3::types::PyBool>() => Ok(v),
+                _ => {
+                    let ty = out.get_type().name().map(|n| n.to_string());
+                    let message = format!(
+                        "the controller must return the motor voltage V_c as a number (V), \
+                         but returned {} {} at t = {} s",
+                        ty.unwrap_or_default(),
+                        out.repr().map(|r| r.to_string()).unwrap_or_default(),
+                        m.t
+                    );
+                    fail(PyTypeError::new_err(message.clone()), message)
+                }
+            }
+        })
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// A drillstring run in progress (`drillstring.Simulator` wraps it; see `_drillcore.pyi`).
+#[pyclass(module = "drillstring._drillcore", name = "Simulator")]
+pub struct PySimulator {
+    inner: Mutex<Option<model::Simulator>>,
+    sensors: Sensors,
+    error: Arc<Mutex<Option<PyErr>>>,
+}
+
+impl PySimulator {
+    fn with<T>(&self, f: impl FnOnce(&mut model::Simulator) -> T) -> PyResult<T> {
+        match lock(&self.inner).as_mut() {
+            Some(sim) => Ok(f(sim)),
+            None => Err(PyRuntimeError::new_err(
+                "the simulator has finished: finish() was called",
+            )),
+        }
+    }
+}
+
+/// Maps a stepping error: a bad state or time is a `ValueError`, a configuration error a
+/// `ConfigError`, a failed controller the exception it raised (with the simulated time added as
+/// a note) or a `ValueError`, an integration failure a `RuntimeError` with its time.
+fn step_err(py: Python<'_>, e: &ModelError, stored: Option<PyErr>) -> PyErr {
+    match (e, stored) {
+        (ModelError::Control(c), Some(err)) => {
+            let note = format!("raised by the controller at simulated t = {} s", c.t);
+            let _ = err.value(py).call_method1("add_note", (note,));
+            err
+        }
+        (ModelError::Control(_), None) | (ModelError::InvalidState(_), _) => {
+            PyValueError::new_err(e.to_string())
+        }
+        _ => model_err(py, e),
+    }
+}
+
+fn recording_of(name: &str) -> PyResult<Recording> {
+    Ok(match name {
+        "full" => Recording::Full,
+        "events" => Recording::Events,
+        "summary" => Recording::Summary,
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "recording = {name:?}: allowed 'full', 'events' or 'summary'"
+            )))
+        }
+    })
+}
+
+#[pymethods]
+impl PySimulator {
+    #[new]
+    #[pyo3(signature = (config, recording = "events"))]
+    fn new(py: Python<'_>, config: &Bound<'_, PyDict>, recording: &str) -> PyResult<Self> {
+        let recording = recording_of(recording)?;
+        let cfg = run_config(config)?;
+        if cfg.observer_gains().is_some() {
+            let e = drillcore::config::ConfigError::value(
+                "controller.kind",
+                "controller.kind = 'lqr_observer' does not run in the Simulator yet: use \
+                 simulate(config) or a controller of your own"
+                    .into(),
+                "open_loop, lqr, pi, torque_feedback",
+            );
+            return Err(config_err(py, &e));
+        }
+        let formation = resolve(&batch::config_formation(config)?, &cfg.params);
+        let sim = model::Simulator::new(
+            &cfg.params,
+            &cfg.model_options(),
+            &formation,
+            Drive::Options,
+            recording,
+        )
+        .map_err(|e| model_err(py, &e))?;
+        Ok(Self {
+            inner: Mutex::new(Some(sim)),
+            sensors: cfg.sensors,
+            error: Arc::new(Mutex::new(None)),
+        })
+    }
+
+    /// Current time, s.
+    #[getter]
+    fn t(&self) -> PyResult<f64> {
+        self.with(|s| s.t())
+    }
+
+    /// End of the run, s.
+    #[getter]
+    fn t_end(&self) -> PyResult<f64> {
+        self.with(|s| s.t_end())
+    }
+
+    /// The state (public order), shape (11,).
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let y = self.with(|s| s.state())?;
+        Ok(PyArray1::from_slice(py, &y))
+    }
+
+    fn set_state(&self, py: Python<'_>, state: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        let row = state.as_slice()?;
+        let y: [f64; 11] = row.try_into().map_err(|_| {
+            PyValueError::new_err(format!("state: expected (11,) but found ({},)", row.len()))
+        })?;
+        self.with(|s| s.set_state(y))?
+            .map_err(|e| step_err(py, &e, None))
+    }
+
+    fn set_voltage(&self, py: Python<'_>, v: f64) -> PyResult<()> {
+        self.with(|s| s.set_voltage(v))?
+            .map_err(|e| step_err(py, &e, None))
+    }
+
+    fn set_omega_d(&self, py: Python<'_>, omega_d: f64) -> PyResult<()> {
+        self.with(|s| s.set_omega_d(omega_d))?
+            .map_err(|e| model_err(py, &e))
+    }
+
+    fn set_f_0(&self, py: Python<'_>, f_0: f64) -> PyResult<()> {
+        self.with(|s| s.set_f_0(f_0))?
+            .map_err(|e| model_err(py, &e))
+    }
+
+    /// The exact measurements now.
+    fn measurement(&self) -> PyResult<PyMeasurement> {
+        self.with(|s| PyMeasurement::from(&s.measurement()))
+    }
+
+    /// What the sampled controller saw at its last sample, or None.
+    fn sensed(&self) -> PyResult<Option<PyMeasurement>> {
+        self.with(|s| s.sensed().map(PyMeasurement::from))
+    }
+
+    /// The events since the last call, as columns.
+    fn take_events<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let mut guard = lock(&self.inner);
+        let sim = guard
+            .as_mut()
+            .ok_or_else(|| PyRuntimeError::new_err("the simulator has finished"))?;
+        outputs::events_to_dict(py, sim.take_events())
+    }
+
+    /// The summary of the outputs so far.
+    fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let summary = self.with(|s| s.summary())?;
+        let d = PyDict::new(py);
+        for (name, v) in summary.floats() {
+            d.set_item(name, v)?;
+        }
+        for (name, v) in summary.counts() {
+            d.set_item(name, v)?;
+        }
+        Ok(d)
+    }
+
+    /// Integrator counters since the start.
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.with(|s| s.stats())?;
+        let d = PyDict::new(py);
+        d.set_item("n_rhs", s.n_rhs)?;
+        d.set_item("n_accepted", s.n_accepted)?;
+        d.set_item("n_rejected", s.n_rejected)?;
+        d.set_item("n_events", s.n_events)?;
+        Ok(d)
+    }
+
+    /// Advances to `t` with the GIL released (Ctrl-C interrupts it).
+    fn advance_to(&self, py: Python<'_>, t: f64) -> PyResult<()> {
+        let mut guard = lock(&self.inner);
+        let sim = guard
+            .as_mut()
+            .ok_or_else(|| PyRuntimeError::new_err("the simulator has finished"))?;
+        if sim.sensed().is_some() {
+            // A Python controller in the loop: integrate on this thread (the callable needs it).
+            let result = py.detach(|| sim.advance_to(t));
+            return result.map_err(|e| step_err(py, &e, lock(&self.error).take()));
+        }
+        let result = interrupt::detached(py, |cancel| {
+            sim.set_cancel(cancel);
+            let r = sim.advance_to(t);
+            sim.set_cancel(None);
+            r
+        })?;
+        result.map_err(|e| step_err(py, &e, None))
+    }
+
+    /// Closes the loop with `controller(m) -> V_c`, called at t, t + period, … with what the
+    /// configuration's sensors report, and advances to `until` (default `t_end`).
+    #[pyo3(signature = (controller, period, until = None))]
+    fn run(
+        &self,
+        py: Python<'_>,
+        controller: Py<PyAny>,
+        period: f64,
+        until: Option<f64>,
+    ) -> PyResult<()> {
+        if !controller.bind(py).is_callable() {
+            return Err(PyTypeError::new_err(
+                "controller must be callable: controller(m: Measurement) -> float",
+            ));
+        }
+        if !(period.is_finite() && period > 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "period = {period}: the sample period must be > 0 and finite (s)"
+            )));
+        }
+        let law = PyLaw {
+            controller,
+            period,
+            error: Arc::clone(&self.error),
+        };
+        let mut guard = lock(&self.inner);
+        let sim = guard
+            .as_mut()
+            .ok_or_else(|| PyRuntimeError::new_err("the simulator has finished"))?;
+        *lock(&self.error) = None;
+        let until = until.unwrap_or_else(|| sim.t_end());
+        let result = sim.set_sampled(Box::new(law), self.sensors).and_then(|()| {
+            if until > sim.t() {
+                py.detach(|| sim.advance_to(until))
+            } else {
+                Ok(())
+            }
+        });
+        result.map_err(|e| step_err(py, &e, lock(&self.error).take()))
+    }
+
+    /// Ends the run: the dict of `_drillcore.simulate`.
+    fn finish<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let sim = lock(&self.inner)
+            .take()
+            .ok_or_else(|| PyRuntimeError::new_err("the simulator has finished"))?;
+        outputs::simulation_to_dict(py, sim.finish())
+    }
+}

@@ -1,0 +1,158 @@
+"""The steppable simulator and Python controllers (issue 12): a Python-written sampled-data
+Eq. 21 LQR at 100 Hz behaves as the built-in LQR on the Table 1 case; stepping keeps its state;
+a controller that raises, returns NaN or a string, a state outside the borehole and bad times
+are clear errors."""
+
+from __future__ import annotations
+
+import math
+
+import drillstring as ds
+import numpy as np
+import pytest
+from drillstring.result import STATE_NAMES
+
+K1, K2, K3, K4, K5 = -20.0, 10.0, 1.6, 5.7, 0.013  # Table 1 gains of Eq. 21
+
+
+def _paper(kind: str = "open_loop", t_end: float = 30.0, dt: float = 0.01) -> ds.Config:
+    return ds.Config.paper(kind).replace({"run.t_end": t_end, "run.dt": dt})
+
+
+def _eq21(cfg: ds.Config):
+    """Eq. 21 written by a user on the measurements: the twist from the top torque."""
+    d = ds.derived(cfg)
+    k_t = d["k_t"]
+    n_k_m = cfg.params.n * cfg.params.k_m
+
+    def lqr(m: ds.Measurement) -> float:
+        twist = -m.top_torque / k_t  # phi - phi_rt
+        return (
+            n_k_m * m.omega_d
+            - K1 * twist
+            - K2 * (m.table_angle - m.angle)
+            - K3 * (m.table_speed - m.omega_d)
+            - K4 * (m.bit_speed - m.omega_d)
+            - K5 * m.current
+        )
+
+    return lqr
+
+
+def _mean(res, name: str, t0: float, t1: float) -> float:
+    t = res.t
+    return float(res[name][(t >= t0) & (t <= t1)].mean())
+
+
+def test_a_python_eq21_lqr_at_100_hz_gives_the_builtin_lqr_behaviour():
+    cfg = _paper()
+    sim = ds.Simulator(cfg)
+    sim.run(_eq21(cfg), period=0.01)
+    res = sim.finish()
+    assert res.failure is None
+    verdict = res.verdicts
+    assert not verdict["stick_slip"]
+    assert verdict["n_lift_offs"] == 0
+    omega_d = cfg.params.omega_d
+    mean = _mean(res, "phi_dot", 25.0, 30.0)
+    assert abs(mean / omega_d - 1.0) < 0.01, mean
+    builtin = ds.simulate(_paper("lqr"))
+    assert not builtin.verdicts["stick_slip"]
+    assert abs(mean - _mean(builtin, "phi_dot", 25.0, 30.0)) < 0.005 * omega_d
+    # The open loop stick-slips on this case: the controller is what removes it.
+    assert ds.simulate(_paper("open_loop")).verdicts["stick_slip"]
+
+
+def test_the_controller_sees_the_measurements_at_its_sample_times():
+    cfg = _paper(t_end=1.0)
+    seen: list[ds.Measurement] = []
+
+    def hold(m: ds.Measurement) -> float:
+        seen.append(m)
+        return 500.0
+
+    sim = ds.Simulator(cfg, recording="summary")
+    sim.run(hold, period=0.1, until=0.5)
+    assert [round(m.t, 12) for m in seen] == [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]
+    assert sim.t == 0.5
+    now = sim.measurement()
+    assert seen[-1].table_speed == pytest.approx(now.table_speed, rel=1e-12)
+    assert ds.Measurement.DOWNHOLE == ("bit_speed", "wob")
+    assert set(now.to_dict()) >= {"t", "table_speed", "bit_speed", "wob", "omega_d"}
+    # A held voltage replaces the Python law; stepping on by hand.
+    sim.set_voltage(480.0)
+    sim.advance_to(1.0)
+    assert len(seen) == 6
+    assert sim.stats()["n_rhs"] > 0
+
+
+def test_state_get_and_set():
+    cfg = _paper(t_end=1.0)
+    sim = ds.Simulator(cfg)
+    y = sim.state
+    assert y.shape == (len(STATE_NAMES),)
+    y[STATE_NAMES.index("phi_dot")] = 2.0
+    sim.set_state(y)
+    assert sim.state[STATE_NAMES.index("phi_dot")] == 2.0
+    clearance = ds.derived(cfg)["clearance"]
+    y[0] = 2 * clearance
+    with pytest.raises(ValueError, match=r"r = .* clearance"):
+        sim.set_state(y)
+    y[0] = math.nan
+    with pytest.raises(ValueError, match=r"r = NaN is not finite"):
+        sim.set_state(y)
+    with pytest.raises(ValueError, match=r"expected \(11,\)"):
+        sim.set_state(np.zeros(3))
+
+
+def test_a_raising_controller_propagates_with_the_simulated_time():
+    def controller(m: ds.Measurement) -> float:
+        if m.t >= 0.25:
+            raise ZeroDivisionError("a bug in the controller")
+        return 500.0
+
+    sim = ds.Simulator(_paper(t_end=1.0))
+    with pytest.raises(ZeroDivisionError, match="a bug") as info:
+        sim.run(controller, period=0.05)
+    assert any("simulated t = 0.25" in n for n in info.value.__notes__)
+    # The run ended at the failure and keeps what it computed.
+    res = sim.finish()
+    assert res.failure is not None and res.failure["t"] == pytest.approx(0.25)
+    assert res.t[-1] == pytest.approx(0.25)
+
+
+@pytest.mark.parametrize(
+    ("value", "error", "match"),
+    [
+        (math.nan, ValueError, r"V_c = NaN.*finite"),
+        (math.inf, ValueError, r"V_c = inf.*finite"),
+        ("12 V", TypeError, r"as a number.*str '12 V' at t = 0"),
+        (None, TypeError, r"as a number.*NoneType None"),
+        (True, TypeError, r"as a number.*bool"),
+    ],
+)
+def test_a_controller_returning_a_non_number_is_a_clear_error(value, error, match):
+    sim = ds.Simulator(_paper(t_end=1.0))
+    with pytest.raises(error, match=match):
+        sim.run(lambda m: value, period=0.01)
+
+
+def test_bad_arguments():
+    sim = ds.Simulator(_paper(t_end=1.0))
+    with pytest.raises(TypeError, match="callable"):
+        sim.run(42, period=0.01)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="period"):
+        sim.run(lambda m: 0.0, period=0.0)
+    with pytest.raises(ValueError, match="t_end"):
+        sim.advance_to(5.0)
+    with pytest.raises(TypeError, match="number"):
+        sim.advance_to("1")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"voltage"):
+        sim.set_voltage(math.inf)
+    with pytest.raises(ValueError, match="omega_d"):
+        sim.set_omega_d(-1.0)
+    with pytest.raises(TypeError, match="Config"):
+        ds.Simulator({"params.f_0": 1e5})  # type: ignore[arg-type]
+    sim.finish()
+    with pytest.raises(RuntimeError, match="finished"):
+        sim.advance_to(0.5)
