@@ -45,8 +45,8 @@ use super::hybrid::Drillstring;
 use super::outputs::{output_times, Simulation};
 use super::rhs::accelerations;
 use super::sensor::Measurement;
-use super::simulate::run_summary;
-use super::simulator::{Drive, Recording, Simulator};
+use super::simulate::{run_full, run_summary};
+use super::simulator::Drive;
 use super::state::{idx, State};
 use super::summary::{sample, RunSummary, Sample, SummaryAccumulator};
 use super::{Controller, Formation, Model, ModelError, ModelOptions, Params};
@@ -517,10 +517,7 @@ pub fn simulate_observed_formation(
     let opts = observer_options(opts, observer)?;
     if opts.controller_period > 0.0 {
         let drive = sampled_drive(params, &opts, formation, observer)?;
-        let mut sim = Simulator::new(params, &opts, formation, drive, Recording::Full)?;
-        // A failure is kept in the simulator and reported by `finish`.
-        let _ = sim.advance_to(opts.t_end);
-        return Ok(sim.finish());
+        return run_full(params, &opts, formation, drive);
     }
     let inner = Drillstring::with_formation(params, &opts, formation)?;
     let times = output_times(opts.t_end, opts.output_dt);

@@ -1,13 +1,17 @@
 //! Running the model: whole runs with stored outputs, summary-only runs, and the right-hand
 //! side in the public state order.
 
+use crate::integrate::Stats;
+
 use super::contact::WallContact;
 use super::formation::Formation;
 use super::outputs::Simulation;
 use super::rhs::accelerations;
 use super::simulator::{Drive, Recording, Simulator};
 use super::state::{idx, to_internal};
-use super::summary::{RunSummary, Sample};
+use super::hybrid::Drillstring;
+use super::log::EventCounts;
+use super::summary::{RunSummary, Sample, SummaryAccumulator};
 use super::{Model, ModelError, ModelOptions, Params};
 
 /// Runs the model: validates `params` and `opts` (an invalid configuration is an `Err`),
@@ -26,10 +30,49 @@ pub fn simulate_formation(
     opts: &ModelOptions,
     formation: &Formation,
 ) -> Result<Simulation, ModelError> {
-    let mut sim = Simulator::new(params, opts, formation, Drive::Options, Recording::Full)?;
-    // A failure is kept in the simulator and reported by `finish`.
-    let _ = sim.advance_to(opts.t_end);
-    Ok(sim.finish())
+    run_full(params, opts, formation, Drive::Options)
+}
+
+/// A whole run closed by `drive`, with its outputs (as [`simulate_formation`]).
+pub fn run_full(
+    params: &Params,
+    opts: &ModelOptions,
+    formation: &Formation,
+    drive: Drive,
+) -> Result<Simulation, ModelError> {
+    match start(params, opts, formation, drive, Recording::Full)? {
+        Ok(mut sim) => {
+            // A failure is kept in the simulator and reported by `finish`.
+            let _ = sim.advance_to(opts.t_end);
+            Ok(sim.finish())
+        }
+        Err((failure, f_bar)) => {
+            let mut out = Simulation::with_capacity(0, f_bar);
+            out.summary = SummaryAccumulator::new(0).finish(&EventCounts::default());
+            out.failure = Some(failure);
+            Ok(out)
+        }
+    }
+}
+
+/// [`Simulator::new`], with a run that cannot start — the integrator refuses the initial
+/// state (not finite, e.g. from a subnormal gear ratio) — as `Ok(Err((failure, F̄)))`: a failed
+/// run at t = 0, not an invalid configuration.
+fn start(
+    params: &Params,
+    opts: &ModelOptions,
+    formation: &Formation,
+    drive: Drive,
+    recording: Recording,
+) -> Result<Result<Simulator, (ModelError, f64)>, ModelError> {
+    match Simulator::new(params, opts, formation, drive, recording) {
+        Ok(sim) => Ok(Ok(sim)),
+        Err(e @ ModelError::Solve(_)) => {
+            let f_bar = Drillstring::with_formation(params, opts, formation)?.model.f_bar;
+            Ok(Err((e, f_bar)))
+        }
+        Err(e) => Err(e),
+    }
 }
 
 /// Runs `formation` like [`simulate_formation`] but keeps only the summary ([`RunSummary`]).
@@ -61,9 +104,25 @@ pub fn run_summary(
     drive: Drive,
     on_sample: &mut dyn FnMut(usize, &Sample),
 ) -> Result<RunSummary, ModelError> {
-    let mut sim = Simulator::new(params, opts, formation, drive, Recording::Summary)?;
-    let _ = sim.advance_with(opts.t_end, on_sample);
-    Ok(sim.finish_summary())
+    match start(params, opts, formation, drive, Recording::Summary)? {
+        Ok(mut sim) => {
+            let _ = sim.advance_with(opts.t_end, on_sample);
+            Ok(sim.finish_summary())
+        }
+        Err((failure, f_bar)) => {
+            let acc = SummaryAccumulator::new(0);
+            Ok(RunSummary {
+                summary: acc.finish(&EventCounts::default()),
+                stats: Stats::default(),
+                f_bar,
+                frictionless_fallbacks: 0,
+                counts: EventCounts::default(),
+                final_layer: 0,
+                t_reached: acc.t_last(),
+                failure: Some(failure),
+            })
+        }
+    }
 }
 
 /// The model's derivative at (t, state) in public (polar) order, free flight (no wall force),
