@@ -290,7 +290,12 @@ def test_property_load_or_config_error(data):
     # loaded: it survives the TOML round trip bit-exactly and flattens to floats and strings
     assert loads(cfg.dumps()) == cfg
     core = cfg.to_core_dict()
-    assert all(isinstance(v, str) or math.isfinite(v) for v in core.values())
+    for key, v in core.items():
+        if isinstance(v, list):  # a schedule: [t, value] pairs of finite floats
+            assert key.startswith("setpoint.")
+            assert all(len(p) == 2 and all(math.isfinite(x) for x in p) for p in v), (key, v)
+        else:
+            assert isinstance(v, str) or math.isfinite(v), (key, v)
 
 
 @settings(max_examples=200, deadline=None)

@@ -106,3 +106,28 @@ def test_sensors_need_a_sampled_controller_and_whole_samples():
     with pytest.raises(ConfigError) as info:
         dataclasses.replace(pi, period=-1.0)
     assert info.value.field == "period"
+
+
+@pytest.mark.parametrize("interpolation", INTERPOLATIONS)
+def test_the_python_schedule_is_the_one_the_core_integrates(interpolation):
+    """SetpointConfig.at (what the plots draw) against omega_d(t) as the core's Simulator sees
+    it, on and between the points, before the first and after the last."""
+    import drillstring as ds
+
+    points = ((1.0, 3.0), (4.0, 9.0), (6.0, 5.0))
+    cfg = Config.paper("lqr").replace({"run.t_end": 8.0})
+    cfg = dataclasses.replace(
+        cfg, setpoint=SetpointConfig(omega_d=points, interpolation=interpolation)
+    )
+    sim = ds.Simulator(cfg, recording="summary")
+    times = [0.5, 1.0, 2.5, 4.0, 4.7, 6.0, 7.5]
+    seen = []
+    for t in times:
+        sim.advance_to(t)
+        seen.append(sim.measurement().omega_d)
+    want = cfg.setpoint.at("omega_d", times, cfg.params.omega_d)
+    np.testing.assert_allclose(seen, want, rtol=1e-12)
+    assert want[2] == (6.0 if interpolation == "linear" else 3.0)
+    np.testing.assert_array_equal(
+        SetpointConfig().at("omega_d", times, 11.6), np.full(len(times), 11.6)
+    )

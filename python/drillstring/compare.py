@@ -34,6 +34,7 @@ except ImportError as exc:
 
 from . import _schema
 from .config import CONTROLLER_KINDS, Config, ControllerConfig, RunConfig
+from .display import setpoint_label
 from .errors import ConfigError
 from .plot import InlineFigure, compare_figure, controller_label
 
@@ -98,13 +99,11 @@ class Comparison:
             raise ValueError("no run to draw: " + "; ".join(self.unavailable.values()))
         if title is None:
             first = next(iter(self.results.values()))
-            p = first.config.params
             missing = ""
             if self.unavailable:
                 missing = f" ({', '.join(self.unavailable)}: not available in the installed core)"
             title = (
-                f"Controller comparison, ω_d = {p.omega_d:g} rad/s, F_0 = {p.f_0 / 1e3:g} kN"
-                f"{missing}"
+                f"Controller comparison, {setpoint_label(first.config)}{missing}"
             )
         return compare_figure(self.results, signals, title)
 

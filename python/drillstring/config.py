@@ -224,6 +224,33 @@ class SetpointConfig(SetpointFields):
             points = tuple(tuple(float(x) for x in p) for p in getattr(self, name))
             object.__setattr__(self, name, points)
 
+    def at(self, name: str, t: Any, constant: float) -> np.ndarray:
+        """The schedule ``name`` (``"omega_d"`` or ``"f_0"``) at the times ``t``: held at the
+        first value before the first point and at the last after the last, linear or a step in
+        between (``drillcore::model::setpoint::Schedule::value``, against which
+        ``tests/test_config_schedule.py`` checks it); ``constant`` where the schedule is empty.
+        """
+        times = np.asarray(t, dtype=float)
+        points = getattr(self, name)
+        if not points:
+            return np.full(times.shape, float(constant))
+        ts, vs = np.asarray(points, dtype=float).T
+        if self.interpolation == "linear":
+            return np.interp(times, ts, vs)
+        return vs[np.maximum(np.searchsorted(ts, times, side="right") - 1, 0)]
+
+    def describe(self, name: str, unit: str, scale: float = 1.0) -> str | None:
+        """``"2 → 11.6 rad/s over 0–10 s (linear)"`` for a schedule, ``None`` if empty."""
+        points = getattr(self, name)
+        if not points:
+            return None
+        (t0, v0), (t1, v1) = points[0], points[-1]
+        if len(points) == 1:
+            return f"{v0 * scale:g} {unit}"
+        return (
+            f"{v0 * scale:g} → {v1 * scale:g} {unit} over {t0:g}–{t1:g} s ({self.interpolation})"
+        )
+
 
 @dataclass(frozen=True)
 class WallConfig(WallFields):

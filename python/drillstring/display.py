@@ -69,10 +69,25 @@ def case_title(config: Config) -> str:
         law = f"PI k_p = {c.kp:g}, k_i = {c.ki:g}"
     else:
         law = f"torque feedback k_p = {c.kp:g}, k_i = {c.ki:g}, k_t = {c.kt:g}"
-    p = config.params
-    where = "Table 1, " if p == Params.table1() else ""
-    return f"{where}{law}, ω_d = {p.omega_d:g} rad/s, F_0 = {p.f_0 / 1e3:g} kN" + reading_label(
-        config
+    if c.period > 0:
+        law += f", sampled every {c.period:g} s"
+    return f"{_where(config)}{law}, {setpoint_label(config)}" + reading_label(config)
+
+
+def _where(config: Config) -> str:
+    return "Table 1, " if config.params == Params.table1() else ""
+
+
+def setpoint_label(config: Config) -> str:
+    """``"ω_d = 11.6 rad/s, F_0 = 100 kN"``, or the schedules where ``[setpoint]`` has them
+    (``"ω_d(t) = 2 → 11.6 rad/s over 0–10 s (linear), F_0 = 100 kN"``)."""
+    p, sp = config.params, config.setpoint
+    omega = sp.describe("omega_d", "rad/s")
+    wob = sp.describe("f_0", "kN", 1e-3)
+    return (
+        (f"ω_d(t) = {omega}" if omega else f"ω_d = {p.omega_d:g} rad/s")
+        + ", "
+        + (f"F_0(t) = {wob}" if wob else f"F_0 = {p.f_0 / 1e3:g} kN")
     )
 
 

@@ -47,7 +47,7 @@ try:
 except ImportError as exc:
     raise missing_extra(exc, "plot", "drillstring.plot") from exc
 
-from .display import case_title, reading_label
+from .display import case_title, reading_label, setpoint_label
 from .params import Params
 from .progress import in_jupyter
 
@@ -197,6 +197,11 @@ def _finish_time_axis(ax: Axes, res: Result, ylabel: str) -> None:
     _mark_failure(ax, res)
 
 
+def _setpoint(res: Result, name: str) -> np.ndarray:
+    """ω_d(t) or F_0(t) of the run on its time grid (the constant of Table 1 if unscheduled)."""
+    return res.config.setpoint.at(name, res.t, getattr(res.config.params, name))
+
+
 def _headroom(ax: Axes, frac: float = 0.2) -> None:
     """Room above the curves for the legend."""
     lo, hi = ax.get_ylim()
@@ -220,8 +225,12 @@ def plot_speeds(res: Result, ax: Axes | None = None) -> Axes:
             label="bit speed estimate (observer)",
         )
     ax.plot(res.t, res["table_speed"], label="table speed dφ_rt/dt", **_TABLE)
-    ax.axhline(
-        res.config.params.omega_d, label=f"ω_d = {res.config.params.omega_d:g} rad/s", **_REFERENCE
+    omega = res.config.setpoint.describe("omega_d", "rad/s")
+    ax.plot(
+        res.t,
+        _setpoint(res, "omega_d"),
+        label=f"ω_d(t) = {omega}" if omega else f"ω_d = {res.config.params.omega_d:g} rad/s",
+        **_REFERENCE,
     )
     ax.axhline(0.0, color="k", lw=0.5)
     _finish_time_axis(ax, res, "angular speed [rad/s]")
@@ -234,8 +243,14 @@ def plot_wob(res: Result, ax: Axes | None = None) -> Axes:
     """Weight on bit, kN, with F_0 (Figs. 3 and 8). WOB = 0 is bit bounce (bit off bottom)."""
     ax = _axes(ax)
     ax.plot(res.t, res["wob"] * _KN, label="WOB", **_BIT)
+    wob = res.config.setpoint.describe("f_0", "kN", _KN)
     f0 = res.config.params.f_0 * _KN
-    ax.axhline(f0, label=f"F_0 = {f0:g} kN", **_REFERENCE)
+    ax.plot(
+        res.t,
+        _setpoint(res, "f_0") * _KN,
+        label=f"F_0(t) = {wob}" if wob else f"F_0 = {f0:g} kN",
+        **_REFERENCE,
+    )
     _finish_time_axis(ax, res, "WOB [kN]")
     ax.set_ylim(bottom=min(-0.03 * ax.get_ylim()[1], ax.get_ylim()[0]))
     _headroom(ax)
@@ -485,9 +500,9 @@ def compare_figure(
         ax.grid(True, lw=0.3, alpha=0.6)
         p = first.config.params
         if name in ("bit_speed", "table_speed"):
-            ax.axhline(p.omega_d, **_REFERENCE)
+            ax.plot(first.t, _setpoint(first, "omega_d"), **_REFERENCE)
         elif name == "wob":
-            ax.axhline(p.f_0 * _KN, **_REFERENCE)
+            ax.plot(first.t, _setpoint(first, "f_0") * _KN, **_REFERENCE)
         elif name == "r":
             ax.axhline(0.5 * (p.d_h - p.d_o) * _CM, color="k", lw=1.2)
     axes[-1].set_xlabel("time t [s]")
@@ -499,7 +514,7 @@ def compare_figure(
     if title is None:
         p = first.config.params
         where = "Table 1" if p == Params.table1() else "custom parameters"
-        title = f"{where}, ω_d = {p.omega_d:g} rad/s, F_0 = {p.f_0 * _KN:g} kN"
+        title = f"{where}, {setpoint_label(first.config)}"
     fig.suptitle(title, fontsize="medium")
     return fig
 
