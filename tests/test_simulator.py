@@ -156,3 +156,20 @@ def test_bad_arguments():
     sim.finish()
     with pytest.raises(RuntimeError, match="finished"):
         sim.advance_to(0.5)
+
+
+@pytest.mark.parametrize("period", [0.01, 0.001])
+def test_a_sample_costs_one_step_and_no_restart(period):
+    """Issue 12's bounds on the RHS evaluations of the Python Eq. 21 LQR (counts, not times):
+    at 100 Hz at most 1.5 x the continuous run's, at 1 kHz at most 6.5 x the samples + the
+    continuous run's (benches/bench_stepping.py reports them with the callback overhead)."""
+    cfg = _paper("lqr")
+    n_continuous = ds.simulate(cfg).stats["n_rhs"]
+    sim = ds.Simulator(_paper(), recording="summary")
+    sim.run(_eq21(cfg), period=period)
+    n = sim.stats()["n_rhs"]
+    samples = round(cfg.run.t_end / period) + 1
+    bound = 1.5 * n_continuous if period == 0.01 else 6.5 * samples + n_continuous
+    assert n <= bound, (n, bound)
+    # Every sample stops the integration: at least one step per sample.
+    assert sim.stats()["n_accepted"] >= samples - 1
