@@ -32,7 +32,10 @@ from drillstring.result import STICK_SPEED, Result
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The files that quote generated numbers.
-FILES = ("README.md", "docs/usage.md")
+FILES = ("README.md", "docs/usage.md", "docs/manoeuvres.md")
+EXAMPLES = ROOT / "examples"
+#: Scales of the noise of examples/observer_sensors.toml in the sensor table.
+NOISE_SCALES = (0.0, 1.0, 5.0)
 
 _BLOCK = re.compile(
     r"(<!-- numbers:begin (?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<!-- numbers:end -->)", re.S
@@ -47,14 +50,38 @@ class Runs:
     open_loop: Result
     lqr: Result
     console: str
+    #: The start-up ramp (examples/startup_ramp_*.toml), open loop and LQR.
+    ramp: dict[str, Result]
+    #: examples/observer_sensors.toml at the noise scales of NOISE_SCALES, and its two limits
+    #: ("100 Hz": sampled every 10 ms without delay; "4 ms delay": two samples).
+    sensors: dict[str, Result]
 
     @classmethod
     def compute(cls) -> Runs:
+        noisy = ds.load(EXAMPLES / "observer_sensors.toml")
+        sensors = {
+            f"{scale:g}": ds.simulate(noisy.replace(_noise(noisy, scale))) for scale in NOISE_SCALES
+        }
+        delay = {f"sensors.{s}_delay": 0.0 for s in _NOISY}
+        sensors["100 Hz"] = ds.simulate(noisy.replace({"controller.period": 0.01} | delay))
+        sensors["4 ms delay"] = ds.simulate(noisy.replace({k: 0.004 for k in delay}))
         return cls(
             open_loop=ds.simulate(ds.Config.paper("open_loop")),
             lqr=ds.simulate(ds.Config.paper("lqr")),
             console=_paper_console(),
+            ramp={
+                kind: ds.simulate(ds.load(EXAMPLES / f"startup_ramp_{kind}.toml"))
+                for kind in ("open_loop", "lqr")
+            },
+            sensors=sensors,
         )
+
+
+_NOISY = ("table_angle", "table_speed", "current", "top_torque")
+
+
+def _noise(cfg: ds.Config, scale: float) -> dict[str, float]:
+    return {f"sensors.{s}_noise": scale * getattr(cfg.sensors, f"{s}_noise") for s in _NOISY}
 
 
 def _paper_console() -> str:
@@ -203,12 +230,79 @@ def lqr_prose(r: Runs) -> str:
     )
 
 
+def _last_stick(res: Result) -> float:
+    """The last time the bit was stuck (|φ̇| < STICK_SPEED), s; nan if never."""
+    stuck = np.abs(res["bit_speed"]) < STICK_SPEED
+    return float(res.t[stuck][-1]) if stuck.any() else float("nan")
+
+
+def _mean_between(res: Result, name: str, t0: float, t1: float) -> float:
+    keep = (res.t >= t0) & (res.t <= t1)
+    return float(res[name][keep].mean())
+
+
+def ramp_table(r: Runs) -> str:
+    """docs/manoeuvres.md: the start-up ramp, open loop against LQR."""
+    rows = [
+        "| examples/startup_ramp_*.toml | open loop | LQR (Eq. 21, Table 1 gains) |",
+        "| --- | --- | --- |",
+    ]
+    o, c = r.ramp["open_loop"], r.ramp["lqr"]
+
+    def both(f: Callable[[Result], str]) -> str:
+        return f"{f(o)} | {f(c)} |"
+
+    kinks = [
+        " and ".join(f"{t:g}" for t in res.events[res.events["kind"] == "setpoint"]["t"])
+        for res in (o, c)
+    ]
+    rows += [
+        "| schedule kinks located (event `setpoint`), t in s | " + " | ".join(kinks) + " |",
+        "| bit stuck (speed below 0.1 rad/s), share of the 30 s | "
+        + both(lambda x: f"{100 * x.summary['stick_fraction']:.1f} %"),
+        "| last stick phase ends at | " + both(lambda x: f"t = {_last_stick(x):.1f} s"),
+        "| bit bounce | " + both(lambda x: f"{x.summary['n_lift_offs']} lift-offs"),
+        "| peak bit speed | " + both(lambda x: f"{x.summary['peak_bit_speed']:.1f} rad/s"),
+        "| table speed at t = 5 s (ω_d(5) = 6.8 rad/s) | "
+        + both(lambda x: f"{np.interp(5.0, x.t, x['table_speed']):.2f} rad/s"),
+        "| mean bit speed over 25–30 s (ω_d = 11.6 rad/s) | "
+        + both(lambda x: f"{_mean_between(x, 'bit_speed', 25.0, 30.0):.2f} rad/s"),
+        "| peak top torque | " + both(lambda x: f"{x.summary['peak_top_torque'] / 1e3:.1f} kN m"),
+    ]
+    return "\n".join(rows) + "\n"
+
+
+def sensor_table(r: Runs) -> str:
+    """docs/manoeuvres.md: the observer-based LQR on noisy, delayed measurements."""
+    rows = [
+        "| noise (× the example's σ) | RMS error of the bit-speed estimate | stick–slip |"
+        " lift-offs | mean bit speed 15–30 s |",
+        "| ---: | ---: | --- | ---: | ---: |",
+    ]
+    for name, res in r.sensors.items():
+        err = res["bit_speed_estimate"] - res["bit_speed"]
+        rms = float(np.sqrt(np.mean(err**2)))
+        v = res.verdicts
+        if name in ("100 Hz", "4 ms delay"):
+            label = "1 at 100 Hz, no delay" if name == "100 Hz" else "1 at 500 Hz, 4 ms delay"
+        else:
+            label = f"{float(name):g}"
+        status = "" if res.failure is None else f" (failed: {res.failure['kind']})"
+        rows.append(
+            f"| {label} | {rms:.3g} rad/s | {'yes' if v['stick_slip'] else 'no'} |"
+            f" {v['n_lift_offs']} | {res.summary['mean_bit_speed_last_half']:.3f} rad/s{status} |"
+        )
+    return "\n".join(rows) + "\n"
+
+
 #: Block name -> renderer.
 BLOCKS: dict[str, Callable[[Runs], str]] = {
     "paper-table": paper_table,
     "paper-console": paper_console,
     "paper-open-loop": open_loop_prose,
     "paper-lqr": lqr_prose,
+    "ramp-table": ramp_table,
+    "sensor-table": sensor_table,
 }
 
 
