@@ -173,3 +173,19 @@ def test_a_sample_costs_one_step_and_no_restart(period):
     assert n <= bound, (n, bound)
     # Every sample stops the integration: at least one step per sample.
     assert sim.stats()["n_accepted"] >= samples - 1
+
+
+def test_the_sampled_observer_runs_in_the_simulator_as_in_simulate():
+    cfg = ds.Config.paper("lqr_observer").replace(
+        {"controller.period": 0.002, "sensors.current_noise": 2.0, "sensors.seed": 4,
+         "run.t_end": 5.0}
+    )  # fmt: skip
+    sim = ds.Simulator(cfg)
+    for t in (1.0, 2.5, 5.0):
+        sim.advance_to(t)
+    stepped, whole = sim.finish(), ds.simulate(cfg)
+    np.testing.assert_array_equal(stepped["bit_speed"], whole["bit_speed"])
+    np.testing.assert_array_equal(stepped["bit_speed_estimate"], whole["bit_speed_estimate"])
+    # The continuous observer is not a Simulator: the error names the key.
+    with pytest.raises(ValueError, match="controller.period"):
+        ds.Simulator(ds.Config.paper("lqr_observer"))

@@ -33,9 +33,9 @@ Measurement = _drillcore.Measurement
 
 
 class Simulator:
-    """A drillstring run in progress, built from ``config`` (any controller kind but
-    ``lqr_observer``; with ``controller.period > 0`` the built-in law runs sampled on the
-    ``[sensors]`` measurements).
+    """A drillstring run in progress, built from ``config``. With ``controller.period > 0`` the
+    built-in law runs sampled on the ``[sensors]`` measurements; ``lqr_observer`` runs only so
+    (the continuous observer is a 17-state system that runs in :func:`drillstring.simulate`).
 
     Parameters
     ----------
@@ -52,7 +52,8 @@ class Simulator:
         if not isinstance(config, Config):
             raise TypeError(f"config must be a drillstring.Config, got {type(config).__name__}")
         self.config = config
-        self._core = _drillcore.Simulator(config.to_core_dict(), recording)
+        observer = config.observer_arrays()
+        self._core = _drillcore.Simulator(config.to_core_dict(), recording, observer or None)
 
     @property
     def t(self) -> float:

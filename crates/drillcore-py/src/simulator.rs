@@ -14,6 +14,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{config_err, model_err, run_config};
+use crate::observer::observer_config;
 use crate::{batch, interrupt, outputs};
 
 /// What a controller sees at a sample (`drillstring.Measurement`): SI units; `bit_speed` and
@@ -212,29 +213,45 @@ fn recording_of(name: &str) -> PyResult<Recording> {
 #[pymethods]
 impl PySimulator {
     #[new]
-    #[pyo3(signature = (config, recording = "events"))]
-    fn new(py: Python<'_>, config: &Bound<'_, PyDict>, recording: &str) -> PyResult<Self> {
+    #[pyo3(signature = (config, recording = "events", observer = None))]
+    fn new(
+        py: Python<'_>,
+        config: &Bound<'_, PyDict>,
+        recording: &str,
+        observer: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
         let recording = recording_of(recording)?;
         let cfg = run_config(config)?;
-        if cfg.observer_gains().is_some() {
-            let e = drillcore::config::ConfigError::value(
-                "controller.kind",
-                "controller.kind = 'lqr_observer' does not run in the Simulator yet: use \
-                 simulate(config) or a controller of your own"
-                    .into(),
-                "open_loop, lqr, pi, torque_feedback",
-            );
-            return Err(config_err(py, &e));
-        }
         let formation = resolve(&batch::config_formation(config)?, &cfg.params);
-        let sim = model::Simulator::new(
-            &cfg.params,
-            &cfg.model_options(),
-            &formation,
-            Drive::Options,
-            recording,
-        )
-        .map_err(|e| model_err(py, &e))?;
+        let opts = cfg.model_options();
+        let observer = observer.filter(|o| !o.is_empty());
+        let (opts, drive) = match (cfg.observer_gains(), observer) {
+            (None, None) => (opts, Drive::Options),
+            (Some(k), Some(obs)) => {
+                let obs = observer_config(obs, k)?;
+                model::sampled_observer_drive(&cfg.params, &opts, &formation, &obs)
+                    .map_err(|e| model_err(py, &e))?
+            }
+            (Some(_), None) => {
+                let e = drillcore::config::ConfigError::value(
+                    "controller.kind",
+                    "controller.kind = 'lqr_observer' needs the observer matrices: \
+                     Simulator(config, recording, observer) with observer = \
+                     Config.observer_arrays()"
+                        .into(),
+                    "lqr_observer with observer matrices",
+                );
+                return Err(config_err(py, &e));
+            }
+            (None, Some(_)) => {
+                return Err(PyValueError::new_err(format!(
+                    "observer matrices were given but controller.kind = '{}' does not use them",
+                    cfg.controller.kind.name()
+                )))
+            }
+        };
+        let sim = model::Simulator::new(&cfg.params, &opts, &formation, drive, recording)
+            .map_err(|e| model_err(py, &e))?;
         Ok(Self {
             inner: Mutex::new(Some(sim)),
             sensors: cfg.sensors,

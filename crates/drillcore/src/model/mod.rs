@@ -55,8 +55,9 @@ pub use formation::{Formation, Interface, Layer};
 pub use hybrid::Drillstring;
 pub use log::{ContactMode, EventCounts, ModelEvent};
 pub use observer::{
-    simulate_observed, simulate_observed_formation, simulate_observed_summary, ObservedDrillstring,
-    ObserverController, ObserverError, ObserverStart, SampledObserver,
+    sampled_observer_drive, simulate_observed, simulate_observed_formation,
+    simulate_observed_summary, ObservedDrillstring, ObserverController, ObserverError,
+    ObserverStart, SampledObserver,
 };
 pub use outputs::{output_times, Signals, Simulation};
 pub use params::{CriticalFrequencies, Derived, DragLength, Params};

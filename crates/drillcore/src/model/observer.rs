@@ -598,6 +598,30 @@ fn observer_options(
     })
 }
 
+/// The observer-based LQR sampled every `opts.controller_period` (> 0) on the measurements of
+/// `opts.sensors`, as the options and the drive of a [`Simulator`](super::Simulator): the
+/// options' voltage law is the open loop (the observer's law replaces it). The continuous
+/// observer (`controller_period = 0`) is a 17-state system and runs only in
+/// [`simulate_observed_formation`] and [`simulate_observed_summary`].
+pub fn sampled_observer_drive(
+    params: &Params,
+    opts: &ModelOptions,
+    formation: &Formation,
+    observer: &ObserverController,
+) -> Result<(ModelOptions, Drive), ModelError> {
+    if !(opts.controller_period > 0.0) {
+        return Err(ModelError::InvalidOption {
+            field: "controller.period",
+            value: opts.controller_period,
+            allowed: "> 0 for the observer-based LQR in a Simulator (the continuous observer \
+                      runs in simulate)",
+        });
+    }
+    let opts = observer_options(opts, observer)?;
+    let drive = sampled_drive(params, &opts, formation, observer)?;
+    Ok((opts, drive))
+}
+
 /// The sampled observer of a run with `opts.controller_period > 0`.
 fn sampled_drive(
     params: &Params,

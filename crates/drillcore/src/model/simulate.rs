@@ -5,12 +5,12 @@ use crate::integrate::Stats;
 
 use super::contact::WallContact;
 use super::formation::Formation;
+use super::hybrid::Drillstring;
+use super::log::EventCounts;
 use super::outputs::Simulation;
 use super::rhs::accelerations;
 use super::simulator::{Drive, Recording, Simulator};
 use super::state::{idx, to_internal};
-use super::hybrid::Drillstring;
-use super::log::EventCounts;
 use super::summary::{RunSummary, Sample, SummaryAccumulator};
 use super::{Model, ModelError, ModelOptions, Params};
 
@@ -68,7 +68,9 @@ fn start(
     match Simulator::new(params, opts, formation, drive, recording) {
         Ok(sim) => Ok(Ok(sim)),
         Err(e @ ModelError::Solve(_)) => {
-            let f_bar = Drillstring::with_formation(params, opts, formation)?.model.f_bar;
+            let f_bar = Drillstring::with_formation(params, opts, formation)?
+                .model
+                .f_bar;
             Ok(Err((e, f_bar)))
         }
         Err(e) => Err(e),
