@@ -31,6 +31,45 @@
 //! assert!(closed.summary.min_bit_speed > 0.1 && closed.summary.n_lift_offs == 0);
 //! # Ok::<(), drillcore::model::ModelError>(())
 //! ```
+//!
+//! ## Your own controller
+//!
+//! A drive law is a trait: a [`model::ContinuousLaw`] is evaluated inside every right-hand
+//! side, a [`model::SampledLaw`] every sample period on what the sensors report, its voltage
+//! held in between. The steppable [`model::Simulator`] runs either (and takes input changes
+//! between calls; `docs/controllers.md`). Eq. 21 written by hand as a continuous law, 8 s of
+//! the Table 1 case:
+//!
+//! ```
+//! use std::sync::Arc;
+//! use drillcore::model::state::{idx, State};
+//! use drillcore::model::{simulate, ContinuousLaw, Drive, Formation, Model, ModelOptions, Params,
+//!                        Recording, Setpoint, Simulator, TABLE1_GAINS};
+//!
+//! struct Eq21;
+//! impl ContinuousLaw for Eq21 {
+//!     fn voltage(&self, m: &Model, _t: f64, y: &State, sp: &Setpoint) -> f64 {
+//!         let [k1, k2, k3, k4, k5] = TABLE1_GAINS;
+//!         m.derived.n_k_m * sp.omega_d
+//!             - k1 * (y[idx::PHI] - y[idx::PHI_RT])
+//!             - k2 * (y[idx::PHI_RT] - sp.angle)
+//!             - k3 * (y[idx::PHI_RT_DOT] - sp.omega_d)
+//!             - k4 * (y[idx::PHI_DOT] - sp.omega_d)
+//!             - k5 * y[idx::CURRENT]
+//!     }
+//! }
+//!
+//! let (p, opts) = (Params::table1(), ModelOptions { t_end: 8.0, ..Default::default() });
+//! let mut sim = Simulator::new(&p, &opts, &Formation::Homogeneous,
+//!                              Drive::Continuous(Arc::new(Eq21)), Recording::Summary)?;
+//! sim.advance_to(8.0)?;
+//! let law = sim.summary();
+//! // The open loop sticks and bounces within these 8 s; the law does neither.
+//! let open = simulate(&p, &opts)?.summary;
+//! assert!(open.stick_fraction > 0.0 && open.n_lift_offs > 0);
+//! assert!(law.stick_fraction == 0.0 && law.n_lift_offs == 0);
+//! # Ok::<(), drillcore::model::ModelError>(())
+//! ```
 
 pub mod batch;
 pub mod config;

@@ -154,9 +154,10 @@ pub struct Simulator {
 const SAME_INSTANT: f64 = 1e-12;
 
 impl Simulator {
-    /// A run of `params` and `opts` drilling `formation` from [`Model::initial_state`]
-    /// (super::Model::initial_state) at t = 0, closed by `drive`. Validates everything (an
-    /// invalid configuration is an `Err`); a sampled drive takes its first sample at once.
+    /// A run of `params` and `opts` drilling `formation` from
+    /// [`Model::initial_state`](super::Model::initial_state) at t = 0, closed by `drive`.
+    /// Validates everything (an invalid configuration is an `Err`); a sampled drive takes its
+    /// first sample at once.
     pub fn new(
         params: &Params,
         opts: &ModelOptions,
