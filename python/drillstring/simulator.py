@@ -12,7 +12,7 @@ derivative across calls; an input change costs one fresh derivative. SI units th
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
@@ -44,16 +44,27 @@ class Simulator:
     recording : {"full", "events", "summary"}
         What is kept besides the summary: the outputs and the event log (``finish()`` returns a
         full :class:`~drillstring.result.Result`), the event log only, or nothing (O(1) memory).
+    layers : mapping, optional
+        A layered formation: ``thickness`` (m, one per layer, the last infinite) and per layer
+        the properties that vary (``k_c``, ``s_0``, ``mu``, ``zeta``, ...) as sequences — the
+        core's ``formation.<field>`` keys, as :meth:`drillstring.formation.RandomLayers.draw`
+        returns them. Default: homogeneous (the parameters of ``config``).
     """
 
     def __init__(
-        self, config: Config, recording: Literal["full", "events", "summary"] = "full"
+        self,
+        config: Config,
+        recording: Literal["full", "events", "summary"] = "full",
+        layers: Mapping[str, Any] | None = None,
     ) -> None:
         if not isinstance(config, Config):
             raise TypeError(f"config must be a drillstring.Config, got {type(config).__name__}")
         self.config = config
+        core = config.to_core_dict()
+        for name, values in (layers or {}).items():
+            core[f"formation.{name}"] = np.asarray(values, dtype=float)
         observer = config.observer_arrays()
-        self._core = _drillcore.Simulator(config.to_core_dict(), recording, observer or None)
+        self._core = _drillcore.Simulator(core, recording, observer or None)
 
     @property
     def t(self) -> float:
