@@ -10,6 +10,9 @@ nav:
   - Installation: install.md
   - Command line and API: usage.md
   - Configuration: configuration.md
+  - Bring your own controller: controllers.md
+  - Manoeuvres and sensors: manoeuvres.md
+  - Reinforcement learning (Gymnasium): gym.md
   - Tutorials: notebooks.md
   - Studies and safe maps: studies.md
   - Limits and failure modes: limits.md
