@@ -100,9 +100,34 @@ def test_a_1000_case_observer_study_with_a_schedule_is_thread_independent(tmp_pa
     assert len(one) == 1000 and one["ok"].all()
     # The cases ran the sampled observer on the schedule: a row is the single run of its inputs.
     row = one.iloc[17]
-    single = ds.simulate(base.replace({"k_c": row["params.k_c"], "mu": row["params.mu"]}))
+    single = ds.simulate(
+        base.replace(
+            {"k_c": row["params.k_c"], "mu": row["params.mu"],
+             "sensors.seed": int(row["sensors.seed"])}
+        )
+    )  # fmt: skip
     # Equal up to round-off: the study designs the observer gain once for its base, the single
     # run for its own configuration (the same gain to the last few bits).
     for name in ("mean_bit_speed_last_half", "stick_fraction", "rms_top_torque"):
         assert row[name] == pytest.approx(single.summary[name], rel=1e-9, abs=1e-12), name
     assert row["n_lift_offs"] == single.summary["n_lift_offs"]
+
+
+def test_study_cases_draw_their_own_sensor_noise(tmp_path):
+    base = ds.load(EXAMPLE).replace({"run.t_end": 2.0, "run.dt": 0.01})
+    mu = TruncatedNormal(mean=0.3, std=0.06, low=0.15, high=0.45)
+    study = Study(base=base, n_cases=6, seed=5, chunk_size=3, distributions={"mu": mu})
+    seeds = study.inputs(range(6))["sensors.seed"]
+    assert len(set(seeds)) == 6 and all(0 <= s < 2**32 and s == int(s) for s in seeds)
+    np.testing.assert_array_equal(study.inputs(range(3, 6))["sensors.seed"], seeds[3:])
+    run_study(study, tmp_path / "s", progress=False)
+    df = load_study(tmp_path / "s")
+    np.testing.assert_array_equal(df["sensors.seed"], seeds)
+    row = df.iloc[4]
+    single = ds.simulate(
+        base.replace({"mu": row["params.mu"], "sensors.seed": int(row["sensors.seed"])})
+    )
+    assert row["rms_top_torque"] == pytest.approx(single.summary["rms_top_torque"], rel=1e-9)
+    # Ideal sensors draw nothing.
+    ideal = Study(base=ds.Config.paper("lqr"), n_cases=2, seed=5)
+    assert "sensors.seed" not in ideal.inputs(range(2))

@@ -15,7 +15,11 @@ Cases and draws
     on the seed and the case index, never on chunking, threads or workers. Every sweep point sees
     the same formations (common random numbers), so differences between points are the effect of
     the operating point, not of sampling noise. A study without a sweep has one point and
-    ``replicate = case``.
+    ``replicate = case``. With a sampled controller on noisy sensors (``controller.period > 0``
+    and a ``sensors.*_noise`` > 0) each case also draws the seed of its sensor noise, column
+    ``sensors.seed`` (from the same streams, so replicate r has the same noise at every point;
+    the base's ``sensors.seed`` is not used unless ``sensors.seed`` is swept): cases get
+    independent noise, and a row's inputs rerun it exactly as a single run.
 
 Accuracy
     Every case runs at the study's relative tolerance ``rtol`` (``[study] rtol``), which
@@ -336,6 +340,8 @@ class Study:
         """Names of the input columns of the chunk files after ``case``, ``point``,
         ``replicate``, in order (those of :meth:`inputs`)."""
         names = [*self.sweep, *self.distributions]
+        if _noisy_sensors(self.base) and SENSOR_SEED not in self.sweep:
+            names.append(SENSOR_SEED)
         if self.layers is not None:
             for name in ("thickness", *self.layers.properties):
                 names += [_layer_column(name, j) for j in range(self.layers.n_layers)]
@@ -367,6 +373,10 @@ class Study:
             out[key] = values[point]
         for key, dist in self.distributions.items():
             out[key] = np.array(case_draws(self.seed, replicate, key, dist.draw), dtype=float)
+        if SENSOR_SEED in self.input_columns() and SENSOR_SEED not in self.sweep:
+            out[SENSOR_SEED] = np.array(
+                case_draws(self.seed, replicate, SENSOR_SEED, _draw_sensor_seed), dtype=float
+            )
         if self.layers is not None:
             drawn = self.layers.draw_cases(self.seed, replicate)
             for name in ("thickness", *self.layers.properties):
@@ -667,9 +677,27 @@ def _run_engine(
     )
 
 
+#: The per-case key of the sensor noise's seed (drawn when the base has noisy sensors).
+SENSOR_SEED = "sensors.seed"
+
+
+def _noisy_sensors(base: Config) -> bool:
+    """Whether ``base`` runs a sampled controller on a sensor with noise."""
+    s = base.sensors
+    return base.controller.period > 0 and any(
+        getattr(s, f.name) > 0 for f in dataclasses.fields(s) if f.name.endswith("_noise")
+    )
+
+
+def _draw_sensor_seed(rng: np.random.Generator) -> int:
+    """A case's seed of the sensor noise: uniform over the range of ``sensors.seed``."""
+    return int(rng.integers(0, 2**32))
+
+
 def _engine_overrides(study: Study, inputs: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """The per-case scalar keys the engine reads: the sweep and drawn configuration keys."""
-    keys = (*study.sweep, *study.distributions)
+    """The per-case scalar keys the engine reads: the sweep and drawn configuration keys, and
+    the drawn seed of the sensor noise."""
+    keys = (*study.sweep, *study.distributions, *([SENSOR_SEED] if SENSOR_SEED in inputs else []))
     out = {k: np.ascontiguousarray(inputs[k], dtype=float) for k in keys}
     if not out and study.layers is None:  # nothing varies: the engine still needs the count
         out["params.f_0"] = np.full(len(inputs["case"]), study.base.params.f_0)
