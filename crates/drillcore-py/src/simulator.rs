@@ -20,7 +20,7 @@ use crate::{batch, interrupt, outputs};
 /// What a controller sees at a sample (`drillstring.Measurement`): SI units; `bit_speed` and
 /// `wob` are downhole signals (`Measurement.DOWNHOLE`).
 #[pyclass(frozen, module = "drillstring._drillcore", name = "Measurement")]
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 pub struct PyMeasurement {
     /// Simulated time, s.
     #[pyo3(get)]

@@ -609,7 +609,7 @@ pub fn sampled_observer_drive(
     formation: &Formation,
     observer: &ObserverController,
 ) -> Result<(ModelOptions, Drive), ModelError> {
-    if !(opts.controller_period > 0.0) {
+    if opts.controller_period.is_nan() || opts.controller_period <= 0.0 {
         return Err(ModelError::InvalidOption {
             field: "controller.period",
             value: opts.controller_period,
