@@ -27,7 +27,9 @@ from pathlib import Path
 
 import drillstring as ds
 import numpy as np
+from drillstring import _drillcore
 from drillstring.cli import main as cli_main
+from drillstring.observer import design_observer
 from drillstring.result import STICK_SPEED, Result
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -52,19 +54,34 @@ class Runs:
     console: str
     #: The start-up ramp (examples/startup_ramp_*.toml), open loop and LQR.
     ramp: dict[str, Result]
-    #: examples/observer_sensors.toml at the noise scales of NOISE_SCALES, and its two limits
-    #: ("100 Hz": sampled every 10 ms without delay; "4 ms delay": two samples).
-    sensors: dict[str, Result]
+    #: examples/observer_sensors.toml: (period, delay, noise scale, gain) -> run.
+    sensors: dict[tuple[float, float, float, str], Result]
 
     @classmethod
     def compute(cls) -> Runs:
         noisy = ds.load(EXAMPLES / "observer_sensors.toml")
-        sensors = {
-            f"{scale:g}": ds.simulate(noisy.replace(_noise(noisy, scale))) for scale in NOISE_SCALES
-        }
-        delay = {f"sensors.{s}_delay": 0.0 for s in _NOISY}
-        sensors["100 Hz"] = ds.simulate(noisy.replace({"controller.period": 0.01} | delay))
-        sensors["4 ms delay"] = ds.simulate(noisy.replace({k: 0.004 for k in delay}))
+        sensors = {}
+        for period, delay, scale in (
+            *((0.002, 0.002, scale) for scale in NOISE_SCALES),
+            (0.002, 0.004, 1.0),
+            (0.01, 0.0, 1.0),
+            (0.01, 0.01, 1.0),
+        ):
+            cfg = noisy.replace(
+                _noise(noisy, scale)
+                | {f"sensors.{s}_delay": delay for s in _NOISY}
+                | {"controller.period": period}
+            )
+            sensors[(period, delay, scale, "discrete")] = ds.simulate(cfg)
+        # The same loop at 100 Hz with the gain of the continuous observer, discretized.
+        cfg = noisy.replace(
+            {f"sensors.{s}_delay": 0.0 for s in _NOISY} | {"controller.period": 0.01}
+        )
+        arrays = dict(cfg.observer_arrays())
+        del arrays["period"]
+        arrays["L"] = design_observer(cfg.params)[3]
+        raw = _drillcore.simulate(cfg.to_core_dict(), arrays)
+        sensors[(0.01, 0.0, 1.0, "continuous")] = Result.from_core(cfg, raw)
         return cls(
             open_loop=ds.simulate(ds.Config.paper("open_loop")),
             lqr=ds.simulate(ds.Config.paper("lqr")),
@@ -275,22 +292,25 @@ def ramp_table(r: Runs) -> str:
 def sensor_table(r: Runs) -> str:
     """docs/manoeuvres.md: the observer-based LQR on noisy, delayed measurements."""
     rows = [
-        "| noise (× the example's σ) | RMS error of the bit-speed estimate | stick–slip |"
-        " lift-offs | mean bit speed 15–30 s |",
-        "| ---: | ---: | --- | ---: | ---: |",
+        "| sampled | delay | noise (× the example's σ) | observer gain | RMS error of the"
+        " bit-speed estimate | stick–slip | lift-offs | mean bit speed 15–30 s |",
+        "| ---: | ---: | ---: | --- | ---: | --- | ---: | ---: |",
     ]
-    for name, res in r.sensors.items():
-        err = res["bit_speed_estimate"] - res["bit_speed"]
-        rms = float(np.sqrt(np.mean(err**2)))
+    for (period, delay, scale, gain), res in r.sensors.items():
         v = res.verdicts
-        if name in ("100 Hz", "4 ms delay"):
-            label = "1 at 100 Hz, no delay" if name == "100 Hz" else "1 at 500 Hz, 4 ms delay"
+        if res.failure is None:
+            err = res["bit_speed_estimate"] - res["bit_speed"]
+            rms = f"{float(np.sqrt(np.mean(err**2))):.3g} rad/s"
+            tail = (
+                f"{'yes' if v['stick_slip'] else 'no'} | {v['n_lift_offs']} |"
+                f" {res.summary['mean_bit_speed_last_half']:.3f} rad/s"
+            )
         else:
-            label = f"{float(name):g}"
-        status = "" if res.failure is None else f" (failed: {res.failure['kind']})"
+            rms = "—"
+            tail = f"the loop diverges: the run fails at t = {res.failure['t']:.2f} s | | "
+        design = "for T" if gain == "discrete" else "continuous, discretized"
         rows.append(
-            f"| {label} | {rms:.3g} rad/s | {'yes' if v['stick_slip'] else 'no'} |"
-            f" {v['n_lift_offs']} | {res.summary['mean_bit_speed_last_half']:.3f} rad/s{status} |"
+            f"| {1 / period:g} Hz | {1e3 * delay:g} ms | {scale:g} | {design} | {rms} | {tail} |"
         )
     return "\n".join(rows) + "\n"
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import drillstring as ds
 import numpy as np
 import pytest
+from drillstring.config import Config
 from drillstring.lqr import design_table1, drift, reduced_model
 from drillstring.observer import (
     MEASUREMENTS,
@@ -138,3 +140,52 @@ def test_unknown_measurement_is_rejected():
         measurement_matrix(Params.table1(), ("bit_speed",))
     with pytest.raises(ValueError, match=r"measurement_noise: expected \(4, 4\) but found"):
         design_observer(Params.table1(), measurement_noise=[1.0, 1.0])
+
+
+def test_a_gain_designed_for_the_sample_period_tracks_at_100_hz():
+    """design_observer(period=T): the discrete error dynamics Phi - L C are stable, and the
+    observer-based LQR sampled at 100 Hz estimates the bit speed, where the continuous gain
+    run at the same rate drifts away (docs/manoeuvres.md)."""
+    import scipy.linalg
+    from drillstring import _drillcore
+    from drillstring.observer import design_observer
+    from drillstring.result import Result
+
+    params = Config.paper("lqr_observer").params
+    a, _, c, gain = design_observer(params, period=0.01)
+    phi = scipy.linalg.expm(a * 0.01)
+    assert np.abs(np.linalg.eigvals(phi - gain @ c)).max() < 1.0
+    cfg = Config.paper("lqr_observer").replace({"controller.period": 0.01, "run.dt": 0.01})
+    arrays = cfg.observer_arrays()
+    assert float(arrays["period"]) == 0.01
+    np.testing.assert_array_equal(arrays["L"], gain)
+
+    def rms(res: Result) -> float:
+        return float(np.sqrt(np.mean((res["bit_speed_estimate"] - res["bit_speed"]) ** 2)))
+
+    sampled = ds.simulate(cfg)
+    assert sampled.failure is None and not sampled.verdicts["stick_slip"]
+    assert rms(sampled) < 1.0
+    continuous_gain = {k: v for k, v in arrays.items() if k != "period"}
+    continuous_gain["L"] = design_observer(params)[3]
+    drifting = Result.from_core(cfg, _drillcore.simulate(cfg.to_core_dict(), continuous_gain))
+    assert rms(drifting) > 10.0
+
+
+def test_a_discrete_gain_runs_only_at_its_sample_period():
+    from drillstring import _drillcore
+    from drillstring.observer import design_observer
+
+    cfg = Config.paper("lqr_observer").replace({"controller.period": 0.01, "run.t_end": 0.1})
+    arrays = cfg.observer_arrays()
+    other = cfg.replace({"controller.period": 0.005}).to_core_dict()
+    with pytest.raises(ValueError, match="controller.period"):
+        _drillcore.simulate(other, arrays)
+    continuous = cfg.replace({"controller.period": 0.0}).to_core_dict()
+    with pytest.raises(ValueError, match="controller.period"):
+        _drillcore.simulate(continuous, arrays)
+    with pytest.raises(ValueError, match="observer.period"):
+        _drillcore.simulate(cfg.to_core_dict(), arrays | {"period": np.array(-1.0)})
+    for bad, error in ((0.0, ValueError), (float("nan"), ValueError), ("1", TypeError)):
+        with pytest.raises(error, match="period"):
+            design_observer(cfg.params, period=bad)

@@ -446,14 +446,20 @@ class Config:
         Keys ``A`` (n, n), ``B`` (n, 1), ``C`` (p, n), ``L`` (n, p), ``w`` (n,): the observer
         ``dzhat/dt = A zhat + B u + w + L (y - C zhat)`` of :mod:`drillstring.observer` with
         its default measurements (table angle, table speed, current, top torque, as deviations)
-        and the load-torque state; the controller uses ``zhat[:5]``.
+        and the load-torque state; the controller uses ``zhat[:5]``. With
+        ``controller.period`` T > 0, ``L`` is the gain of the discrete estimator designed for T
+        and the key ``period`` holds T (:func:`~drillstring.observer.design_observer`).
         """
         if self.controller.kind != "lqr_observer":
             return {}
         from .observer import design_observer, observer_drift
 
-        a, b, c, gain = design_observer(self.params)
-        return {"A": a, "B": b, "C": c, "L": gain, "w": observer_drift(self.params)}
+        period = self.controller.period
+        a, b, c, gain = design_observer(self.params, period=period or None)
+        out = {"A": a, "B": b, "C": c, "L": gain, "w": observer_drift(self.params)}
+        if period > 0:
+            out["period"] = np.array(period)
+        return out
 
 
 def loads(text: str) -> Config:

@@ -36,6 +36,7 @@ viscous torque at the desired speed too, so that term is not in ``w``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -147,8 +148,9 @@ def design_observer(
     load_torque: bool = True,
     process_noise: np.ndarray | Sequence[float] | None = None,
     measurement_noise: np.ndarray | Sequence[float] | None = None,
+    period: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    r"""Steady-state Kalman gain for the bit-speed observer.
+    r"""Steady-state Kalman gain for the bit-speed observer, continuous or for a sample period.
 
     The gain minimises the steady-state error covariance of the estimate for the model
 
@@ -160,6 +162,22 @@ def design_observer(
     of intensity ``V``: :math:`L = P C^T V^{-1}`, where :math:`P` solves the dual Riccati
     equation :math:`A P + P A^T - P C^T V^{-1} C P + W = 0`
     (:func:`scipy.linalg.solve_continuous_are` on :math:`(A^T, C^T, W, V)`).
+
+    With ``period`` T > 0 the gain is that of the discrete prediction estimator of the
+    zero-order-hold model (the law and the observer sampled every T, ``controller.period``):
+
+    .. math::
+
+        \hat z_{k+1} = \Phi \hat z_k + \Gamma (B u_k + w) + L (y_k - C \hat z_k), \qquad
+        \Phi = e^{A T}, \quad \Gamma = \int_0^T e^{A s} ds,
+
+    :math:`L = \Phi P C^T (C P C^T + V_d)^{-1}` with :math:`P` from the discrete Riccati
+    equation (:func:`scipy.linalg.solve_discrete_are` on :math:`(\Phi^T, C^T, W_d, V_d)`),
+    :math:`W_d = \int_0^T e^{A s} W e^{A^T s} ds` (Van Loan) and :math:`V_d = V / T` (the
+    measurement noise averaged over a sample). A gain designed for the continuous loop and
+    discretized (``period=None`` run sampled) waits one sample for every measurement while
+    acting with the continuous loop's speed; at 100 Hz on the Table 1 case its estimate drifts
+    away (``docs/manoeuvres.md``), the discrete gain does not.
 
     Parameters
     ----------
@@ -180,7 +198,8 @@ def design_observer(
     C : ndarray, shape (p, n)
     L : ndarray, shape (n, p)
         Observer gain; the error ``zhat - z`` obeys ``d/dt e = (A - L C) e``, whose eigenvalues
-        (the observer poles) are all in the left half-plane.
+        (the observer poles) are all in the left half-plane; with ``period``,
+        ``e_{k+1} = (Phi - L C) e_k``, whose eigenvalues are inside the unit circle.
 
     Raises
     ------
@@ -215,9 +234,36 @@ def design_observer(
         )
     import scipy.linalg  # here, not at the top: `import drillstring` stays light
 
+    if period is None:
+        try:
+            pmat = scipy.linalg.solve_continuous_are(a.T, c.T, big_w, big_v)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise ValueError(f"observer design failed: {exc}") from exc
+        return a, b, c, pmat @ c.T @ np.linalg.inv(big_v)
+    if isinstance(period, bool) or not isinstance(period, (int, float, np.floating)):
+        raise TypeError(f"period must be a number (s), got {type(period).__name__}")
+    if not (math.isfinite(period) and period > 0):
+        raise ValueError(f"period = {period!r}: the sample period must be > 0 and finite (s)")
+    phi, w_d = _van_loan(a, big_w, float(period))
+    v_d = big_v / period
     try:
-        pmat = scipy.linalg.solve_continuous_are(a.T, c.T, big_w, big_v)
+        pmat = scipy.linalg.solve_discrete_are(phi.T, c.T, w_d, v_d)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ValueError(f"observer design failed: {exc}") from exc
-    gain = pmat @ c.T @ np.linalg.inv(big_v)
+    gain = phi @ pmat @ c.T @ np.linalg.inv(c @ pmat @ c.T + v_d)
     return a, b, c, gain
+
+
+def _van_loan(a: np.ndarray, w: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(e^{A T}, int_0^T e^{A s} W e^{A^T s} ds)`` by Van Loan's block exponential."""
+    import scipy.linalg
+
+    n = a.shape[0]
+    block = np.zeros((2 * n, 2 * n))
+    block[:n, :n] = -a
+    block[:n, n:] = w
+    block[n:, n:] = a.T
+    e = scipy.linalg.expm(block * period)
+    phi = e[n:, n:].T
+    w_d = phi @ e[:n, n:]
+    return phi, 0.5 * (w_d + w_d.T)

@@ -10,11 +10,12 @@ use pyo3::types::{PyDict, PyString};
 use crate::convert::{config_err, model_err};
 
 /// Keys of the observer dict.
-const KEYS: [&str; 6] = ["A", "B", "C", "L", "w", "z0"];
+const KEYS: [&str; 7] = ["A", "B", "C", "L", "w", "z0", "period"];
 
-/// `{A (6, 6), B (6,), C (4, 6), L (6, 4), w (6,), z0 (6,) optional}` (arrays or nested
-/// sequences) with the gains `k` acting on the estimate. Without `z0` the observer starts
-/// from the off-bottom steady state. Errors name `observer.<key>`.
+/// `{A (6, 6), B (6,), C (4, 6), L (6, 4), w (6,), z0 (6,) optional, period () optional}`
+/// (arrays or nested sequences) with the gains `k` acting on the estimate. Without `z0` the
+/// observer starts from the off-bottom steady state; `period` is the sample period a discrete
+/// L was designed for (default 0: a continuous gain). Errors name `observer.<key>`.
 pub fn observer_config(obs: &Bound<'_, PyDict>, k: [f64; 5]) -> PyResult<ObserverController> {
     let py = obs.py();
     let bad = |key: &str, message: String| {
@@ -84,6 +85,16 @@ pub fn observer_config(obs: &Bound<'_, PyDict>, k: [f64; 5]) -> PyResult<Observe
             ObserverStart::Given(matrix_from_row_major::<N_OBS, 1>("z0", &s, &v).map_err(err)?)
         }
     };
+    let design_period = match array("period")? {
+        None => 0.0,
+        Some((_, v)) if v.len() == 1 => v[0],
+        Some((s, _)) => {
+            return Err(bad(
+                "observer.period",
+                format!("observer.period must be a number (s), got an array of shape {s:?}"),
+            ))
+        }
+    };
     Ok(ObserverController {
         a,
         b,
@@ -92,5 +103,6 @@ pub fn observer_config(obs: &Bound<'_, PyDict>, k: [f64; 5]) -> PyResult<Observe
         w,
         k,
         start,
+        design_period,
     })
 }

@@ -96,6 +96,7 @@ fn kalman_observer(p: &Params, start: ObserverStart) -> ObserverController {
         w,
         k: TABLE1_GAINS,
         start,
+        design_period: 0.0,
     }
 }
 

@@ -224,6 +224,11 @@ pub struct ObserverController {
     pub k: [f64; 5],
     /// Initial observer state.
     pub start: ObserverStart,
+    /// The sample period L was designed for, s: 0 for the gain of the continuous observer
+    /// above (run sampled, it is discretized with L inside, [`SampledObserver`]); T > 0 for the
+    /// gain of the discrete prediction estimator of the zero-order-hold model at T
+    /// (`drillstring.observer.design_observer(period=T)`), which runs only sampled at that T.
+    pub design_period: f64,
 }
 
 impl ObserverController {
@@ -236,6 +241,13 @@ impl ObserverController {
         check_finite("w", &self.w)?;
         if let ObserverStart::Given(z0) = &self.start {
             check_finite("z0", z0)?;
+        }
+        if !(self.design_period.is_finite() && self.design_period >= 0.0) {
+            return Err(ModelError::InvalidOption {
+                field: "observer.period",
+                value: self.design_period,
+                allowed: ">= 0 and finite (s; 0 = a continuous gain)",
+            });
         }
         for (field, &value) in GAIN_KEYS.iter().zip(&self.k) {
             if !value.is_finite() {
@@ -399,17 +411,24 @@ impl System<N_OBSERVED> for ObservedDrillstring {
     }
 }
 
-/// The observer-based LQR as a sampled-data law with sample period T: the observer of
-/// [`ObserverController`] discretized exactly for a zero-order hold of its inputs (u and the
-/// measurements held over the sample),
+/// The observer-based LQR as a sampled-data law with sample period T. With a continuous gain
+/// (`design_period = 0`) the observer of [`ObserverController`] is discretized exactly for a
+/// zero-order hold of its inputs (u and the measurements held over the sample),
 ///
 /// ```text
-/// ẑ_{k+1} = Φ ẑ_k + Γ (B u_k + w + L y_k),   Φ = e^{F T},  Γ = ∫_0^T e^{F s} ds,  F = A − L C,
-/// u_k = −K · ẑ_k[:5],   V_c = K_m n ω_d(t_k) + u_k
+/// ẑ_{k+1} = Φ ẑ_k + Γ (B u_k + w + L y_k),   Φ = e^{F T},  Γ = ∫_0^T e^{F s} ds,  F = A − L C;
 /// ```
 ///
-/// (a prediction estimator: the measurement of sample k acts from sample k + 1 on). Φ and Γ
-/// are one exponential of the block matrix [[F T, I T], [0, 0]]. The measurements are what the
+/// with a gain designed for T (`design_period = T`) it is the discrete prediction estimator
+/// of the zero-order-hold model,
+///
+/// ```text
+/// ẑ_{k+1} = Φ ẑ_k + Γ (B u_k + w) + L (y_k − C ẑ_k),   Φ = e^{A T},  Γ = ∫_0^T e^{A s} ds;
+/// ```
+///
+/// both with u_k = −K · ẑ_k[:5] and V_c = K_m n ω_d(t_k) + u_k (the measurement of sample k
+/// acts from sample k + 1 on). Φ and Γ are one exponential of the block matrix
+/// [[F T, I T], [0, 0]] (F = A for the discrete gain). The measurements are what the
 /// sensors report (`Measurement`), as deviations from the setpoint: y = (φ_rt − ∫ω_d,
 /// φ̇_rt − ω_d, I, top torque).
 #[derive(Clone, Debug)]
@@ -422,7 +441,12 @@ pub struct SampledObserver {
     n_k_m: f64,
     /// ω_d + ẑ_4 at the last sample, rad/s.
     estimate: Option<f64>,
+    /// Whether L is the discrete gain (`design_period = period`).
+    discrete: bool,
 }
+
+/// Relative distance within which a sample period is the observer's design period.
+const SAME_PERIOD: f64 = 1e-9;
 
 impl SampledObserver {
     /// The law for `model` (its ẑ(0) by [`ObserverStart`]) sampled every `period` seconds.
@@ -439,7 +463,20 @@ impl SampledObserver {
                 allowed: "> 0 and finite for a sampled law",
             });
         }
-        let f = observer.a - observer.l * observer.c;
+        let discrete = observer.design_period > 0.0;
+        if discrete && (observer.design_period - period).abs() > SAME_PERIOD * period {
+            return Err(ModelError::InvalidOption {
+                field: "controller.period",
+                value: period,
+                allowed: "the sample period the observer gain was designed for \
+                          (observer.period)",
+            });
+        }
+        let f = if discrete {
+            observer.a
+        } else {
+            observer.a - observer.l * observer.c
+        };
         let mut block = SMatrix::<f64, 12, 12>::zeros();
         block
             .fixed_view_mut::<N_OBS, N_OBS>(0, 0)
@@ -457,6 +494,7 @@ impl SampledObserver {
             period,
             n_k_m: model.derived.n_k_m,
             estimate: None,
+            discrete,
         })
     }
 
@@ -482,7 +520,11 @@ impl SampledLaw for SampledObserver {
         let o = &self.observer;
         let u = o.input(&self.z);
         self.estimate = Some(sp.omega_d + self.z[zidx::BIT_SPEED]);
-        self.z = self.phi * self.z + self.gamma * (o.b * u + o.w + o.l * y);
+        self.z = if self.discrete {
+            self.phi * self.z + self.gamma * (o.b * u + o.w) + o.l * (y - o.c * self.z)
+        } else {
+            self.phi * self.z + self.gamma * (o.b * u + o.w + o.l * y)
+        };
         Ok(self.n_k_m * sp.omega_d + u)
     }
 
@@ -592,6 +634,14 @@ fn observer_options(
     observer: &ObserverController,
 ) -> Result<ModelOptions, ModelError> {
     observer.validate()?;
+    if observer.design_period > 0.0 && opts.controller_period == 0.0 {
+        return Err(ModelError::InvalidOption {
+            field: "controller.period",
+            value: 0.0,
+            allowed: "the sample period the observer gain was designed for (observer.period); \
+                      a discrete gain does not run continuous",
+        });
+    }
     Ok(ModelOptions {
         controller: Controller::OpenLoop,
         ..*opts
