@@ -63,9 +63,9 @@ class Runs:
         sensors = {}
         for period, delay, scale in (
             *((0.002, 0.002, scale) for scale in NOISE_SCALES),
-            (0.002, 0.004, 1.0),
+            (0.002, 0.01, 1.0),
             (0.01, 0.0, 1.0),
-            (0.01, 0.01, 1.0),
+            (0.01, 0.02, 1.0),
         ):
             cfg = noisy.replace(
                 _noise(noisy, scale)
@@ -308,7 +308,7 @@ def sensor_table(r: Runs) -> str:
         else:
             rms = "—"
             tail = f"the loop diverges: the run fails at t = {res.failure['t']:.2f} s | | "
-        design = "for T" if gain == "discrete" else "continuous, discretized"
+        design = "designed for T" if gain == "discrete" else "continuous, discretized"
         rows.append(
             f"| {1 / period:g} Hz | {1e3 * delay:g} ms | {scale:g} | {design} | {rms} | {tail} |"
         )

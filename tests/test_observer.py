@@ -189,3 +189,26 @@ def test_a_discrete_gain_runs_only_at_its_sample_period():
     for bad, error in ((0.0, ValueError), (float("nan"), ValueError), ("1", TypeError)):
         with pytest.raises(error, match="period"):
             design_observer(cfg.params, period=bad)
+
+
+def _delayed(period: float, delay: float, noise: float = 100.0) -> Config:
+    signals = ("table_angle", "table_speed", "current", "top_torque")
+    return Config.paper("lqr_observer").replace(
+        {"controller.period": period, "sensors.top_torque_noise": noise, "sensors.seed": 2,
+         "run.dt": 0.01} | {f"sensors.{s}_delay": delay for s in signals}
+    )  # fmt: skip
+
+
+def test_the_observer_compensates_a_measurement_delay():
+    """A delay of d samples: the measurement updates the estimate of the sample it was taken
+    at, which is predicted forward. The prediction estimator already waits one sample, so a
+    delay of one sample gives the same run bit for bit; five samples at 1 kHz still track."""
+    none, one = ds.simulate(_delayed(0.01, 0.0)), ds.simulate(_delayed(0.01, 0.01))
+    np.testing.assert_array_equal(none["v_c"], one["v_c"])
+    np.testing.assert_array_equal(none["bit_speed_estimate"], one["bit_speed_estimate"])
+    for period, delay in ((0.01, 0.02), (0.001, 0.005)):
+        res = ds.simulate(_delayed(period, delay))
+        assert res.failure is None, (period, delay)
+        assert not res.verdicts["stick_slip"] and res.verdicts["n_lift_offs"] == 0
+        err = res["bit_speed_estimate"] - res["bit_speed"]
+        assert np.sqrt(np.mean(err**2)) < 1.0, (period, delay)

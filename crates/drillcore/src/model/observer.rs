@@ -34,6 +34,8 @@
 //! when the bit is put on bottom at t = 0 is unknown to it. [`ObserverStart::Zero`] starts from
 //! ẑ = 0 instead (a cold start), [`ObserverStart::Given`] from any vector.
 
+use std::collections::VecDeque;
+
 use nalgebra::{SMatrix, SVector};
 use thiserror::Error;
 
@@ -44,7 +46,7 @@ use super::drive::{ControlError, SampledLaw};
 use super::hybrid::Drillstring;
 use super::outputs::{output_times, Simulation};
 use super::rhs::accelerations;
-use super::sensor::Measurement;
+use super::sensor::{Measurement, Sensors};
 use super::simulate::{run_full, run_summary};
 use super::simulator::Drive;
 use super::state::{idx, State};
@@ -431,6 +433,11 @@ impl System<N_OBSERVED> for ObservedDrillstring {
 /// [[F T, I T], [0, 0]] (F = A for the discrete gain). The measurements are what the
 /// sensors report (`Measurement`), as deviations from the setpoint: y = (φ_rt − ∫ω_d,
 /// φ̇_rt − ω_d, I, top torque).
+///
+/// Delayed measurements are deviations from the reference of the sample they were taken at.
+/// With the discrete gain a delay of d samples (the smallest of the four signals') is
+/// compensated: the measurement of sample k − d updates the estimate of sample k − d, which
+/// is predicted forward over the inputs since, ẑ_k = Φ^{d−1} ẑ_{k−d+1} + Σ Φ^i Γ (B u + w).
 #[derive(Clone, Debug)]
 pub struct SampledObserver {
     observer: ObserverController,
@@ -443,17 +450,31 @@ pub struct SampledObserver {
     estimate: Option<f64>,
     /// Whether L is the discrete gain (`design_period = period`).
     discrete: bool,
+    /// Delay and period of the four observed signals in samples (from the sensors).
+    lag: [usize; N_MEAS],
+    every: [usize; N_MEAS],
+    /// The delay d compensated by prediction, samples (discrete gain only; else 0).
+    delay: usize,
+    /// (∫ω_d, ω_d) of the last samples, a ring buffer by sample index: the references of the
+    /// delayed measurements.
+    reference: Vec<(f64, f64)>,
+    /// The inputs u of the samples after the one `z` refers to (at most `delay`).
+    inputs: VecDeque<f64>,
+    /// Samples taken so far.
+    k: usize,
 }
 
 /// Relative distance within which a sample period is the observer's design period.
 const SAME_PERIOD: f64 = 1e-9;
 
 impl SampledObserver {
-    /// The law for `model` (its ẑ(0) by [`ObserverStart`]) sampled every `period` seconds.
+    /// The law for `model` (its ẑ(0) by [`ObserverStart`]) sampled every `period` seconds on
+    /// what `sensors` report (their delays and periods are whole multiples of `period`).
     pub fn new(
         observer: ObserverController,
         period: f64,
         model: &Model,
+        sensors: &Sensors,
     ) -> Result<Self, ModelError> {
         observer.validate()?;
         if !(period.is_finite() && period > 0.0) {
@@ -486,6 +507,17 @@ impl SampledObserver {
             .copy_from(&(SMatrix::<f64, N_OBS, N_OBS>::identity() * period));
         let e = block.exp();
         let z = ObservedDrillstring::new(*model, observer).initial_estimate();
+        let samples = |x: f64| (x / period).round() as usize;
+        // The sensors' signals begin with the four observed ones, in the order of `meas`.
+        let observed = &sensors.signals[..N_MEAS];
+        let lag: [usize; N_MEAS] = std::array::from_fn(|i| samples(observed[i].delay));
+        let every: [usize; N_MEAS] = std::array::from_fn(|i| samples(observed[i].period).max(1));
+        let delay = if discrete {
+            lag.iter().copied().min().unwrap_or(0)
+        } else {
+            0
+        };
+        let depth = (0..N_MEAS).map(|i| lag[i] + every[i]).max().unwrap_or(1) + 1;
         Ok(Self {
             observer,
             phi: e.fixed_view::<N_OBS, N_OBS>(0, 0).into_owned(),
@@ -495,12 +527,27 @@ impl SampledObserver {
             n_k_m: model.derived.n_k_m,
             estimate: None,
             discrete,
+            lag,
+            every,
+            delay,
+            reference: vec![(0.0, 0.0); depth],
+            inputs: VecDeque::with_capacity(delay + 1),
+            k: 0,
         })
     }
 
-    /// The estimate ẑ for the next sample.
+    /// The observer's state: the prior estimate ẑ of sample k − d, where k is the next sample
+    /// and d the compensated delay (`delay_samples`).
     pub fn estimate(&self) -> &ObserverVector {
         &self.z
+    }
+
+    /// The delay d the observer compensates, in samples: with a gain designed for the sample
+    /// period, the smallest delay of the four observed signals (the measurement of sample
+    /// k − d updates the estimate of sample k − d, which is then predicted forward over the
+    /// inputs since); 0 with a continuous gain.
+    pub fn delay_samples(&self) -> usize {
+        self.delay
     }
 }
 
@@ -511,19 +558,49 @@ impl SampledLaw for SampledObserver {
 
     fn sample(&mut self, m: &Measurement) -> Result<f64, ControlError> {
         let sp = &m.setpoint;
+        let k = self.k;
+        self.k += 1;
+        let depth = self.reference.len();
+        self.reference[k % depth] = (sp.angle, sp.omega_d);
+        // Each measurement is a deviation from the reference of the sample it was taken at
+        // (the rule of the sensor bank: the latest sensor sample that has arrived).
+        let taken = |i: usize| {
+            let j = k.saturating_sub(self.lag[i]) / self.every[i] * self.every[i];
+            self.reference[j % depth]
+        };
         let y = Measurements::new(
-            m.table_angle - sp.angle,
-            m.table_speed - sp.omega_d,
+            m.table_angle - taken(meas::TABLE_ANGLE).0,
+            m.table_speed - taken(meas::TABLE_SPEED).1,
             m.current,
             m.top_torque,
         );
         let o = &self.observer;
-        let u = o.input(&self.z);
-        self.estimate = Some(sp.omega_d + self.z[zidx::BIT_SPEED]);
-        self.z = if self.discrete {
-            self.phi * self.z + self.gamma * (o.b * u + o.w) + o.l * (y - o.c * self.z)
+        let u = if self.delay == 0 {
+            let u = o.input(&self.z);
+            self.estimate = Some(sp.omega_d + self.z[zidx::BIT_SPEED]);
+            self.z = if self.discrete {
+                self.phi * self.z + self.gamma * (o.b * u + o.w) + o.l * (y - o.c * self.z)
+            } else {
+                self.phi * self.z + self.gamma * (o.b * u + o.w + o.l * y)
+            };
+            u
         } else {
-            self.phi * self.z + self.gamma * (o.b * u + o.w + o.l * y)
+            // The measurement of sample k − d updates the estimate of that sample (before
+            // sample d there is none), which is then predicted forward to sample k.
+            if k >= self.delay {
+                let u_then = self.inputs.pop_front().unwrap_or(0.0);
+                self.z = self.phi * self.z
+                    + self.gamma * (o.b * u_then + o.w)
+                    + o.l * (y - o.c * self.z);
+            }
+            let mut now = self.z;
+            for &u_since in &self.inputs {
+                now = self.phi * now + self.gamma * (o.b * u_since + o.w);
+            }
+            let u = o.input(&now);
+            self.estimate = Some(sp.omega_d + now[zidx::BIT_SPEED]);
+            self.inputs.push_back(u);
+            u
         };
         Ok(self.n_k_m * sp.omega_d + u)
     }
@@ -680,7 +757,7 @@ fn sampled_drive(
     observer: &ObserverController,
 ) -> Result<Drive, ModelError> {
     let model = Drillstring::with_formation(params, opts, formation)?.model;
-    let law = SampledObserver::new(*observer, opts.controller_period, &model)?;
+    let law = SampledObserver::new(*observer, opts.controller_period, &model, &opts.sensors)?;
     Ok(Drive::Sampled {
         law: Box::new(law),
         sensors: opts.sensors,
