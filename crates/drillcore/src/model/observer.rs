@@ -428,7 +428,7 @@ impl System<N_OBSERVED> for ObservedDrillstring {
 /// ẑ_{k+1} = Φ ẑ_k + Γ (B u_k + w) + L (y_k − C ẑ_k),   Φ = e^{A T},  Γ = ∫_0^T e^{A s} ds;
 /// ```
 ///
-/// both with u_k = −K · ẑ_k[:5] and V_c = K_m n ω_d(t_k) + u_k (the measurement of sample k
+/// both with u_k = −K · ẑ_k\[:5\] and V_c = K_m n ω_d(t_k) + u_k (the measurement of sample k
 /// acts from sample k + 1 on). Φ and Γ are one exponential of the block matrix
 /// [[F T, I T], [0, 0]] (F = A for the discrete gain). The measurements are what the
 /// sensors report (`Measurement`), as deviations from the setpoint: y = (φ_rt − ∫ω_d,
