@@ -42,13 +42,14 @@ def _outputs(cell) -> list[dict]:
     return [o for o in cell.get("outputs", []) if o["output_type"] in shown]
 
 
-def test_there_are_the_five_tutorials():
+def test_there_are_the_six_tutorials():
     assert [p.stem for p in NOTEBOOKS] == [
         "01_paper_case",
         "02_change_a_parameter",
         "03_controller_comparison",
         "04_monte_carlo",
         "05_safe_map",
+        "06_your_controller",
     ]
 
 
