@@ -104,6 +104,7 @@ impl Schedule {
     }
 
     /// Whether the schedule is empty (the parameters' constant).
+    #[inline]
     pub fn is_empty(&self) -> bool {
         self.n == 0
     }
@@ -214,6 +215,7 @@ impl Setpoints {
     };
 
     /// Whether both are the parameters' constants (the paper's case).
+    #[inline]
     pub fn is_constant(&self) -> bool {
         self.omega_d.is_empty() && self.f_0.is_empty()
     }
@@ -228,6 +230,13 @@ impl Setpoints {
                 df_0: 0.0,
             };
         }
+        self.scheduled(p, t)
+    }
+
+    /// [`Setpoints::at`] with a schedule (kept out of line: the constant case is inlined into
+    /// every right-hand side).
+    #[inline(never)]
+    fn scheduled(&self, p: &Params, t: f64) -> Setpoint {
         Setpoint {
             omega_d: self.omega_d.value(t, p.omega_d),
             angle: self.omega_d.integral(t, p.omega_d) + self.angle_offset,
