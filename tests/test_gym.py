@@ -267,3 +267,45 @@ def test_drillstring_imports_without_gymnasium_and_the_env_names_the_extra():
     assert out.returncode == 0, out.stderr
     assert "drillstring.gym needs gymnasium" in out.stdout
     assert "pip install 'drillstring[gym]'" in out.stdout
+
+
+def test_a_speed_command_env_passes_the_checker_and_its_controller_tracks_it():
+    env = gymnasium.make(dgym.ENV_ID, action="speed", t_end=20.0, distributions={}).unwrapped
+    assert env.base.controller.kind == "lqr"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env)
+    messages = [str(w.message) for w in caught]
+    assert all(_VOLTS_ADVICE in m for m in messages), messages
+    means = {}
+    for command in (11.6, 14.0):
+        obs, _ = env.reset(seed=1)
+        speeds = []
+        for _ in range(env.n_steps):
+            obs, reward, terminated, truncated, info = env.step(np.array([command]))
+            speeds.append(info["measurement"]["bit_speed"])
+            assert obs[6] == command and info["speed"] == command  # omega_d is the command
+        assert truncated and not terminated and info["summary"]["stick_fraction"] == 0.0
+        means[command] = np.mean(speeds[-300:])
+        # The tracking term measures the base's setpoint (11.6 rad/s), not the command.
+        assert info["reward_terms"]["tracking"] == pytest.approx(
+            -env.w_tracking * abs(speeds[-1] - 11.6) * env.period, rel=1e-9
+        )
+    # The base's LQR follows the command (20 s: still settling, within 10 %).
+    assert means[14.0] - means[11.6] > 2.0
+    assert abs(means[14.0] / 14.0 - 1.0) < 0.1, means
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.array([14.0]))
+
+
+def test_a_speed_command_needs_a_closed_loop_base_and_a_valid_range():
+    with pytest.raises(ValueError, match="open_loop"):
+        dgym.DrillstringEnv(ds.Config.paper("open_loop"), action="speed")
+    with pytest.raises(ValueError, match="action"):
+        dgym.DrillstringEnv(action="torque")
+    with pytest.raises(ValueError, match="omega_max"):
+        dgym.DrillstringEnv(action="speed", omega_min=5.0, omega_max=2.0)
+    with pytest.raises(ValueError, match="omega_max"):
+        dgym.DrillstringEnv(action="speed", omega_max=150.0)
+    with pytest.raises(ValueError, match="controller.period"):
+        dgym.DrillstringEnv(ds.Config.paper("lqr_observer"), action="speed")

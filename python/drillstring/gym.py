@@ -49,6 +49,7 @@ from .streams import case_rng
 __all__ = [
     "DEFAULT_DISTRIBUTIONS",
     "ENV_ID",
+    "ACTIONS",
     "OBSERVATION_HIGH",
     "OBSERVATION_LOW",
     "OBSERVATION_NAMES",
@@ -75,6 +76,10 @@ OBSERVATION_NAMES = (
 OBSERVATION_UNITS = ("rad/s", "rad", "A", "N m", "rad/s", "N", "rad/s")
 #: Bounds of the observation space, wide on purpose: an observation outside is clipped to them
 #: (``info["measurement"]`` has the values as measured).
+#: What the agent sets: the motor voltage, or the speed command of the base's controller.
+ACTIONS = ("voltage", "speed")
+#: Largest speed command, rad/s (the range of ``params.omega_d``).
+OMEGA_LIMIT = 100.0
 OBSERVATION_LOW = np.array([-1e3, -1e4, -1e5, -1e6, -1e3, 0.0, 0.0])
 OBSERVATION_HIGH = np.array([1e3, 1e4, 1e5, 1e6, 1e3, 1e7, 1e3])
 
@@ -105,16 +110,27 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     ----------
     base : Config, optional
         The configuration every episode starts from; default ``Config.paper("open_loop")``
-        (Table 1). The agent is the controller: ``controller.kind`` becomes ``open_loop``
-        (its ``period`` and the ``[sensors]`` stay) and ``run.t_end`` becomes ``t_end``.
+        (Table 1), ``Config.paper("lqr")`` with ``action="speed"``. With ``action="voltage"``
+        the agent is the controller: ``controller.kind`` becomes ``open_loop`` (its ``period``
+        and the ``[sensors]`` stay). ``run.t_end`` becomes ``t_end``.
+    action : {"voltage", "speed"}
+        What the agent sets every period: the motor voltage V_c (V, default), or the speed
+        command ω_d (rad/s) that the base's own controller (any kind but ``open_loop``) then
+        tracks — a driller choosing the rotary speed. The reward's tracking term always
+        measures the bit speed against the base's setpoint ω_d(t) (``params.omega_d`` or its
+        ``[setpoint]`` schedule), not against the command.
     period : float
         Control period, s (> 0, at most ``t_end``); one step is one period. Default 0.01 s.
     t_end : float
         Length of an episode, s; it ends truncated there. Default 10 s. The last step is
         shorter when ``t_end`` is not a multiple of ``period``.
     v_min, v_max : float
-        Action range, V (``v_min < v_max``); default 0 to 1000 V, around the Table 1
-        operating voltage n K_m ω_d = 501.12 V. An action outside is clipped.
+        Action range of ``action="voltage"``, V (``v_min < v_max``); default 0 to 1000 V,
+        around the Table 1 operating voltage n K_m ω_d = 501.12 V. An action outside is
+        clipped.
+    omega_min, omega_max : float
+        Action range of ``action="speed"``, rad/s (``0 < omega_min < omega_max``, at most the
+        100 rad/s of ``params.omega_d``); default 1 to 25 rad/s.
     distributions : mapping, optional
         Random inputs per episode as in a study: flat configuration key (``"params.k_c"``; a
         bare parameter name means ``params.<name>``) to a
@@ -155,10 +171,13 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self,
         base: Config | None = None,
         *,
+        action: str = "voltage",
         period: float = 0.01,
         t_end: float = 10.0,
         v_min: float = 0.0,
         v_max: float = 1000.0,
+        omega_min: float = 1.0,
+        omega_max: float = 25.0,
         distributions: Mapping[str, Distribution | Mapping[str, Any]] | None = None,
         layers: RandomLayers | Mapping[str, Any] | None = None,
         w_tracking: float = 0.1,
@@ -169,10 +188,19 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         stick_speed: float = STICK_SPEED,
     ) -> None:
         super().__init__()
+        if action not in ACTIONS:
+            raise ValueError(f"action = {action!r}: allowed {', '.join(map(repr, ACTIONS))}")
+        self.action = action
         if base is None:
-            base = Config.paper("open_loop")
+            base = Config.paper("open_loop" if action == "voltage" else "lqr")
         if not isinstance(base, Config):
             raise TypeError(f"base must be a drillstring.Config, got {type(base).__name__}")
+        if action == "speed" and base.controller.kind == "open_loop":
+            raise ValueError(
+                "action = 'speed' needs a base controller that tracks the command:"
+                " controller.kind = 'open_loop' does not; use lqr, pi, torque_feedback or"
+                " lqr_observer (with controller.period > 0)"
+            )
         self.period = _positive("period", period)
         self.t_end = _positive("t_end", t_end)
         if self.period > self.t_end:
@@ -181,13 +209,21 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.v_max = _finite("v_max", v_max)
         if not self.v_min < self.v_max:
             raise ValueError(f"v_max = {self.v_max!r} V must be > v_min = {self.v_min!r} V")
+        self.omega_min = _positive("omega_min", omega_min)
+        self.omega_max = _positive("omega_max", omega_max)
+        if not self.omega_min < self.omega_max <= OMEGA_LIMIT:
+            raise ValueError(
+                f"omega_max = {self.omega_max!r} rad/s must be > omega_min ="
+                f" {self.omega_min!r} rad/s and at most {OMEGA_LIMIT:g} rad/s"
+            )
         self.w_tracking = _weight("w_tracking", w_tracking)
         self.w_stick = _weight("w_stick", w_stick)
         self.w_bounce = _weight("w_bounce", w_bounce)
         self.w_impact = _weight("w_impact", w_impact)
         self.w_failure = _weight("w_failure", w_failure)
         self.stick_speed = _positive("stick_speed", stick_speed)
-        self.base = base.replace({"controller.kind": "open_loop", "run.t_end": self.t_end})
+        kind = "open_loop" if action == "voltage" else base.controller.kind
+        self.base = base.replace({"controller.kind": kind, "run.t_end": self.t_end})
         self.distributions = _distributions(
             DEFAULT_DISTRIBUTIONS if distributions is None else distributions, self.base
         )
@@ -197,7 +233,10 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         # The base must start as a Simulator does (checked now, not at the first reset).
         _start(self.base, {})
 
-        self.action_space = spaces.Box(self.v_min, self.v_max, shape=(1,), dtype=np.float64)
+        low, high = (
+            (self.v_min, self.v_max) if action == "voltage" else (self.omega_min, self.omega_max)
+        )
+        self.action_space = spaces.Box(low, high, shape=(1,), dtype=np.float64)
         self.observation_space = spaces.Box(
             OBSERVATION_LOW.copy(), OBSERVATION_HIGH.copy(), dtype=np.float64
         )
@@ -242,19 +281,23 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         return self._observe(m), info
 
     def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
-        """Holds V_c = ``action`` (V, clipped to the action range) for one period. ``info``:
-        ``t``, ``voltage`` (as applied), ``events`` (the number of events of each kind in the
+        """Holds V_c = ``action`` (V; with ``action="speed"`` the command ω_d = ``action``,
+        rad/s), clipped to the action range, for one period. ``info``: ``t``, ``voltage`` (or
+        ``speed``: the action as applied), ``events`` (the number of events of each kind in the
         step: ``lift_off``, ``touch_down``, ``impact``, ``contact_mode``, ``layer_change``,
         ...), ``stuck``, ``reward_terms`` (the reward's terms, which sum to it),
         ``measurement``; at the episode's end ``summary`` (the run summary, ``docs/model.md``);
         on an integration failure ``failure`` (``kind``, ``t``, ``message``)."""
         if self._sim is None or self._done:
             raise RuntimeError("the episode has ended (or not begun): call reset() first")
-        voltage = self._voltage(action)
+        value = self._action(action)
         sim = self._sim
         self._step += 1
         target = self.t_end if self._step >= self.n_steps else self._step * self.period
-        sim.set_voltage(voltage)
+        if self.action == "voltage":
+            sim.set_voltage(value)
+        else:
+            sim.set_omega_d(value)
         error: RuntimeError | None = None
         try:
             sim.advance_to(target)
@@ -270,8 +313,9 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         duration = m.t - self._t
         self._t = m.t
         stuck = abs(m.bit_speed) < self.stick_speed
+        omega_d = float(sim.config.setpoint.at("omega_d", m.t, sim.config.params.omega_d))
         terms = {
-            "tracking": -self.w_tracking * abs(m.bit_speed - m.omega_d) * duration,
+            "tracking": -self.w_tracking * abs(m.bit_speed - omega_d) * duration,
             "stick": -self.w_stick * duration if stuck else 0.0,
             "bounce": -self.w_bounce * lift_offs if lift_offs else 0.0,
             "impact": -self.w_impact * impacts if impacts else 0.0,
@@ -282,7 +326,7 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         truncated = not failed and self._step >= self.n_steps
         info: dict[str, Any] = {
             "t": m.t,
-            "voltage": voltage,
+            self.action: value,
             "events": events,
             "stuck": stuck,
             "reward_terms": terms,
@@ -306,14 +350,16 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     # --- helpers --------------------------------------------------------------------------
 
-    def _voltage(self, action: Any) -> float:
+    def _action(self, action: Any) -> float:
+        unit = "V" if self.action == "voltage" else "rad/s"
         a = np.asarray(action, dtype=float)
         if a.size != 1:
-            raise ValueError(f"action must be one voltage (shape (1,)), got shape {a.shape}")
+            raise ValueError(f"action must be one {self.action} (shape (1,)), got shape {a.shape}")
         v = float(a.reshape(()))
         if not math.isfinite(v):
-            raise ValueError(f"action = {v!r} V is not finite")
-        return min(max(v, self.v_min), self.v_max)
+            raise ValueError(f"action = {v!r} {unit} is not finite")
+        low, high = float(self.action_space.low[0]), float(self.action_space.high[0])
+        return min(max(v, low), high)
 
     @staticmethod
     def _observe(m: Measurement) -> np.ndarray:
