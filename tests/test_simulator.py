@@ -6,6 +6,8 @@ are clear errors."""
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import drillstring as ds
 import numpy as np
@@ -189,3 +191,56 @@ def test_the_sampled_observer_runs_in_the_simulator_as_in_simulate():
     # The continuous observer is not a Simulator: the error names the key.
     with pytest.raises(ValueError, match="controller.period"):
         ds.Simulator(ds.Config.paper("lqr_observer"))
+
+
+_REENTRANT = """
+import threading, time
+import drillstring as ds
+
+cfg = ds.Config.paper("open_loop").replace({"run.t_end": 1.0})
+sim = ds.Simulator(cfg, recording="summary")
+
+def calls_back(m):
+    return 500.0 + sim.t  # the simulator is advancing: an error, not a deadlock
+
+try:
+    sim.run(calls_back, period=0.1)
+except RuntimeError as e:
+    print("reentrant:", e, e.__notes__)
+sim.run(lambda m: 500.0, period=0.1, until=0.5)  # still usable
+print("t after:", sim.t)
+
+other = ds.Simulator(cfg, recording="summary")
+started = threading.Event()
+
+def slow(m):
+    started.set()
+    time.sleep(0.01)
+    return 500.0
+
+runner = threading.Thread(target=lambda: other.run(slow, period=0.1))
+runner.start()
+started.wait()
+try:
+    other.t
+except RuntimeError as e:
+    print("thread:", e)
+runner.join()
+print("t other:", other.t)
+"""
+
+
+def test_calling_a_running_simulator_is_an_error_not_a_hang():
+    """A controller (or another thread) that calls into the simulator while it advances gets
+    a RuntimeError at once; waiting for the simulator would deadlock on the GIL. Run in a
+    subprocess so that a regression ends in a timeout, not a hung test session."""
+    out = subprocess.run(
+        [sys.executable, "-c", _REENTRANT], capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0].startswith("reentrant: the simulator is busy"), lines
+    assert "raised by the controller at simulated t = 0 s" in lines[0]
+    assert lines[1] == "t after: 0.5"
+    assert lines[2].startswith("thread: the simulator is busy"), lines
+    assert lines[3] == "t other: 1.0"

@@ -36,6 +36,8 @@ class Simulator:
     """A drillstring run in progress, built from ``config``. With ``controller.period > 0`` the
     built-in law runs sampled on the ``[sensors]`` measurements; ``lqr_observer`` runs only so
     (the continuous observer is a 17-state system that runs in :func:`drillstring.simulate`).
+    One caller at a time: a call made while it advances (from its own controller, or from
+    another thread) raises ``RuntimeError`` ("the simulator is busy") instead of waiting.
 
     Parameters
     ----------

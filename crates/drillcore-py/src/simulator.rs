@@ -2,7 +2,7 @@
 //! arrays, and a Python callable run as the core's sampled law. Between samples the core
 //! integrates with the GIL released; the callable is called with the GIL held.
 
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 
 use drillcore::model::formation::resolve;
 use drillcore::model::{
@@ -170,8 +170,21 @@ pub struct PySimulator {
 }
 
 impl PySimulator {
+    /// The simulator, or a `RuntimeError` if it is in use: advancing, or running a controller
+    /// that calls back into it (waiting would deadlock on the GIL).
+    fn guard(&self) -> PyResult<MutexGuard<'_, Option<model::Simulator>>> {
+        match self.inner.try_lock() {
+            Ok(g) => Ok(g),
+            Err(TryLockError::Poisoned(p)) => Ok(p.into_inner()),
+            Err(TryLockError::WouldBlock) => Err(PyRuntimeError::new_err(
+                "the simulator is busy: it is advancing (called from its own controller or \
+                 from another thread); a controller sees its Measurement argument only",
+            )),
+        }
+    }
+
     fn with<T>(&self, f: impl FnOnce(&mut model::Simulator) -> T) -> PyResult<T> {
-        match lock(&self.inner).as_mut() {
+        match self.guard()?.as_mut() {
             Some(sim) => Ok(f(sim)),
             None => Err(PyRuntimeError::new_err(
                 "the simulator has finished: finish() was called",
@@ -313,7 +326,7 @@ impl PySimulator {
 
     /// The events since the last call, as columns.
     fn take_events<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let mut guard = lock(&self.inner);
+        let mut guard = self.guard()?;
         let sim = guard
             .as_mut()
             .ok_or_else(|| PyRuntimeError::new_err("the simulator has finished"))?;
@@ -346,7 +359,7 @@ impl PySimulator {
 
     /// Advances to `t` with the GIL released (Ctrl-C interrupts it).
     fn advance_to(&self, py: Python<'_>, t: f64) -> PyResult<()> {
-        let mut guard = lock(&self.inner);
+        let mut guard = self.guard()?;
         let sim = guard
             .as_mut()
             .ok_or_else(|| PyRuntimeError::new_err("the simulator has finished"))?;
@@ -389,7 +402,7 @@ impl PySimulator {
             period,
             error: Arc::clone(&self.error),
         };
-        let mut guard = lock(&self.inner);
+        let mut guard = self.guard()?;
         let sim = guard
             .as_mut()
             .ok_or_else(|| PyRuntimeError::new_err("the simulator has finished"))?;
@@ -407,7 +420,8 @@ impl PySimulator {
 
     /// Ends the run: the dict of `_drillcore.simulate`.
     fn finish<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let sim = lock(&self.inner)
+        let sim = self
+            .guard()?
             .take()
             .ok_or_else(|| PyRuntimeError::new_err("the simulator has finished"))?;
         outputs::simulation_to_dict(py, sim.finish())
