@@ -34,7 +34,7 @@ from drillstring.result import STICK_SPEED, Result
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The files that quote generated numbers.
-FILES = ("README.md", "docs/usage.md", "docs/manoeuvres.md")
+FILES = ("README.md", "docs/usage.md", "docs/manoeuvres.md", "docs/controllers.md")
 EXAMPLES = ROOT / "examples"
 #: Scales of the noise of examples/observer_sensors.toml in the sensor table.
 NOISE_SCALES = (0.0, 1.0, 5.0)
@@ -56,6 +56,8 @@ class Runs:
     ramp: dict[str, Result]
     #: examples/observer_sensors.toml: (period, delay, noise scale, gain) -> run.
     sensors: dict[tuple[float, float, float, str], Result]
+    #: What the Python block of docs/controllers.md before its output block prints.
+    controllers_output: str
 
     @classmethod
     def compute(cls) -> Runs:
@@ -91,10 +93,26 @@ class Runs:
                 for kind in ("open_loop", "lqr")
             },
             sensors=sensors,
+            controllers_output=_doc_code_output(
+                ROOT / "docs/controllers.md", "controllers-lqr-output"
+            ),
         )
 
 
 _NOISY = ("table_angle", "table_speed", "current", "top_torque")
+
+
+def _doc_code_output(path: Path, block: str) -> str:
+    """What the last ```python block of ``path`` before the marker of ``block`` prints, run as
+    it stands: the code a reader copies is the code that made the output."""
+    text = path.read_text()
+    head = text[: text.index(f"<!-- numbers:begin {block} -->")]
+    start = head.rindex("```python\n") + len("```python\n")
+    code = head[start : head.index("```", start)]
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, f"{path.name}: the block before {block}", "exec"), {})
+    return "```text\n" + out.getvalue() + "```\n"
 
 
 def _noise(cfg: ds.Config, scale: float) -> dict[str, float]:
@@ -315,6 +333,11 @@ def sensor_table(r: Runs) -> str:
     return "\n".join(rows) + "\n"
 
 
+def controllers_lqr_output(r: Runs) -> str:
+    """docs/controllers.md: the output of its Python LQR block."""
+    return r.controllers_output
+
+
 #: Block name -> renderer.
 BLOCKS: dict[str, Callable[[Runs], str]] = {
     "paper-table": paper_table,
@@ -323,6 +346,7 @@ BLOCKS: dict[str, Callable[[Runs], str]] = {
     "paper-lqr": lqr_prose,
     "ramp-table": ramp_table,
     "sensor-table": sensor_table,
+    "controllers-lqr-output": controllers_lqr_output,
 }
 
 
