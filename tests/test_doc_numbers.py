@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import importlib.util
+import re
 import shutil
 import sys
 from pathlib import Path
@@ -59,3 +60,11 @@ def test_a_hand_edited_number_is_caught(runs, tmp_path):
     diffs = doc_numbers.stale(tmp_path, runs)
     assert list(diffs) == ["README.md"]
     assert f"-| bit bounce | {lift_offs - 2} lift-offs" in diffs["README.md"]
+
+
+def test_the_python_blocks_of_the_readme_run(capsys):
+    blocks = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+    assert blocks, "the README shows Python"
+    for code in blocks:
+        exec(compile(code, "README.md", "exec"), {})
+    assert "stick_slip" in capsys.readouterr().out
