@@ -62,9 +62,13 @@ def test_a_hand_edited_number_is_caught(runs, tmp_path):
     assert f"-| bit bounce | {lift_offs - 2} lift-offs" in diffs["README.md"]
 
 
-def test_the_python_blocks_of_the_readme_run(capsys):
+def test_the_python_blocks_of_the_readme_run(capsys, tmp_path, monkeypatch):
+    """Run in a scratch directory (the blocks write files) that sees the examples."""
     blocks = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
     assert blocks, "the README shows Python"
+    (tmp_path / "examples").symlink_to(ROOT / "examples")
+    monkeypatch.chdir(tmp_path)
     for code in blocks:
         exec(compile(code, "README.md", "exec"), {})
     assert "stick_slip" in capsys.readouterr().out
+    assert (tmp_path / "run.parquet").exists()
