@@ -131,3 +131,38 @@ def test_study_cases_draw_their_own_sensor_noise(tmp_path):
     # Ideal sensors draw nothing.
     ideal = Study(base=ds.Config.paper("lqr"), n_cases=2, seed=5)
     assert "sensors.seed" not in ideal.inputs(range(2))
+
+
+def _noisy_pi(t_end: float = 2.0) -> ds.Config:
+    return ds.Config.paper("pi").replace(
+        {"controller.period": 0.01, "sensors.table_speed_noise": 0.05,
+         "sensors.table_speed_delay": 0.02, "sensors.seed": 9, "run.t_end": t_end}
+    )  # fmt: skip
+
+
+def test_a_controller_run_in_pieces_is_one_long_run():
+    """Calling run again with the controller in the loop goes on as one run (no second call at
+    the joint); another controller taking over at a sample instant sees the same sensor
+    streams (noise and delay go on, they do not restart from the seed)."""
+    cfg = _noisy_pi()
+    calls: list[float] = []
+
+    def law(m: ds.Measurement) -> float:
+        calls.append(m.t)
+        return 501.12 - 50.0 * (m.table_speed - m.omega_d)
+
+    whole = ds.Simulator(cfg)
+    whole.run(law, period=0.01)
+    n_whole, calls[:] = len(calls), []
+    pieces = ds.Simulator(cfg)
+    pieces.run(law, period=0.01, until=0.5)
+    pieces.run(law, period=0.01, until=1.25)
+    pieces.run(law, period=0.01)
+    assert len(calls) == n_whole == 201
+    a, b = whole.finish(), pieces.finish()
+    np.testing.assert_array_equal(a["v_c"], b["v_c"])
+    # Another controller object with the same law takes over at t = 0.5 s.
+    handover = ds.Simulator(cfg)
+    handover.run(law, period=0.01, until=0.5)
+    handover.run(lambda m: law(m), period=0.01)
+    np.testing.assert_array_equal(a["v_c"], handover.finish()["v_c"])

@@ -167,6 +167,8 @@ pub struct PySimulator {
     inner: Mutex<Option<model::Simulator>>,
     sensors: Sensors,
     error: Arc<Mutex<Option<PyErr>>>,
+    /// The Python controller in the loop and its period (None: another drive).
+    installed: Mutex<Option<(Py<PyAny>, f64)>>,
 }
 
 impl PySimulator {
@@ -269,6 +271,7 @@ impl PySimulator {
             inner: Mutex::new(Some(sim)),
             sensors: cfg.sensors,
             error: Arc::new(Mutex::new(None)),
+            installed: Mutex::new(None),
         })
     }
 
@@ -300,6 +303,7 @@ impl PySimulator {
     }
 
     fn set_voltage(&self, py: Python<'_>, v: f64) -> PyResult<()> {
+        *lock(&self.installed) = None;
         self.with(|s| s.set_voltage(v))?
             .map_err(|e| step_err(py, &e, None))
     }
@@ -397,18 +401,31 @@ impl PySimulator {
                 "period = {period}: the sample period must be > 0 and finite (s)"
             )));
         }
-        let law = PyLaw {
-            controller,
-            period,
-            error: Arc::clone(&self.error),
-        };
         let mut guard = self.guard()?;
         let sim = guard
             .as_mut()
             .ok_or_else(|| PyRuntimeError::new_err("the simulator has finished"))?;
         *lock(&self.error) = None;
         let until = until.unwrap_or_else(|| sim.t_end());
-        let result = sim.set_sampled(Box::new(law), self.sensors).and_then(|()| {
+        // The controller already in the loop, called again: the run goes on as one long run
+        // (it took the sample of this instant at the end of the last call).
+        let mut installed = lock(&self.installed);
+        let same = installed
+            .as_ref()
+            .is_some_and(|(c, p)| c.is(&controller) && *p == period);
+        let start = if same {
+            Ok(())
+        } else {
+            *installed = Some((controller.clone_ref(py), period));
+            let law = PyLaw {
+                controller,
+                period,
+                error: Arc::clone(&self.error),
+            };
+            sim.set_sampled(Box::new(law), self.sensors)
+        };
+        drop(installed);
+        let result = start.and_then(|()| {
             if until > sim.t() {
                 py.detach(|| sim.advance_to(until))
             } else {

@@ -248,3 +248,50 @@ fn a_speed_set_while_running_keeps_the_reference_angle_continuous() {
     assert!(events.contains(&ModelEvent::Setpoint { t: 2.0 }));
     assert!(sim.take_events().is_empty());
 }
+
+/// A P law on the table speed, sampled at 100 Hz.
+struct SpeedLoop;
+
+impl SampledLaw for SpeedLoop {
+    fn period(&self) -> f64 {
+        0.01
+    }
+
+    fn sample(&mut self, m: &Measurement) -> Result<f64, ControlError> {
+        Ok(501.12 - 50.0 * (m.table_speed - m.setpoint.omega_d))
+    }
+}
+
+#[test]
+fn a_law_taking_over_at_a_sample_instant_sees_the_sensors_go_on() {
+    let p = Params::table1();
+    let opts = lqr(2.0);
+    let mut sensors = Sensors::default();
+    sensors.signals[1].noise = 0.05;
+    sensors.signals[1].delay = 0.02;
+    sensors.seed = 9;
+    let run = |handover: Option<f64>| {
+        let drive = Drive::Sampled {
+            law: Box::new(SpeedLoop),
+            sensors,
+        };
+        let mut sim = Simulator::new(
+            &p,
+            &opts,
+            &Formation::Homogeneous,
+            drive,
+            Recording::Summary,
+        )
+        .unwrap();
+        if let Some(t) = handover {
+            sim.advance_to(t).unwrap();
+            sim.set_sampled(Box::new(SpeedLoop), sensors).unwrap();
+        }
+        sim.advance_to(2.0).unwrap();
+        sim.state()
+    };
+    let whole = run(None);
+    assert_eq!(run(Some(1.0)), whole);
+    // Off the sample grid the sensors start afresh: another run.
+    assert_ne!(run(Some(1.005)), whole);
+}

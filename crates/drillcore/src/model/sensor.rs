@@ -175,6 +175,11 @@ impl SensorBank {
         }
     }
 
+    /// The sensors it reads.
+    pub fn sensors(&self) -> &Sensors {
+        &self.sensors
+    }
+
     /// Takes the sample at `exact.t` (the next on the grid) and returns what the sensors report.
     pub fn read(&mut self, exact: &Measurement) -> Measurement {
         let k = self.k;

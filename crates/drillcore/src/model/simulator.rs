@@ -294,17 +294,39 @@ impl Simulator {
         self.refresh()
     }
 
-    /// Closes the loop with the sampled law `law` from now on (samples at t(), t() + T, …, on
-    /// the measurements of `sensors`, whose history starts afresh); takes the first sample at
-    /// once.
+    /// Closes the loop with the sampled law `law` from now on: samples at t(), t() + T, … on
+    /// the measurements of `sensors`. If a sampled law with the same period and sensors was in
+    /// the loop and now is one of its sample instants, the sensors go on (their noise streams
+    /// and delays continue, as in one long run) and `law` gets the reading of this instant;
+    /// otherwise their history starts afresh and the first sample is taken at once.
     pub fn set_sampled(
         &mut self,
         law: Box<dyn SampledLaw>,
         sensors: Sensors,
     ) -> Result<(), ModelError> {
-        self.sampler = Some(Sampler::new(law, sensors, self.run.t())?);
+        let now = self.run.t();
+        let eps = SAME_INSTANT * self.t_end().abs().max(1.0);
+        let mut next = Sampler::new(law, sensors, now)?;
         self.sys.custom_law = None;
-        self.take_sample()?;
+        let going_on = self.sampler.take().filter(|old| {
+            old.period == next.period
+                && old.bank.sensors() == &sensors
+                && old.last.is_some_and(|m| (m.t - now).abs() <= eps)
+        });
+        match going_on {
+            Some(old) => {
+                let reading = old.last.expect("checked above");
+                next.bank = old.bank;
+                next.t0 = old.t0;
+                next.k = old.k;
+                self.sampler = Some(next);
+                self.apply(reading)?;
+            }
+            None => {
+                self.sampler = Some(next);
+                self.take_sample()?;
+            }
+        }
         self.refresh()
     }
 
@@ -519,6 +541,15 @@ impl Simulator {
             return Ok(());
         };
         let m = s.bank.read(&exact);
+        s.k += 1;
+        self.apply(m)
+    }
+
+    /// The sampled law's voltage for the reading `m`, held from now on.
+    fn apply(&mut self, m: Measurement) -> Result<(), ModelError> {
+        let Some(s) = self.sampler.as_mut() else {
+            return Ok(());
+        };
         let v = s.law.sample(&m)?;
         if !v.is_finite() {
             return Err(ControlError {
@@ -527,7 +558,6 @@ impl Simulator {
             }
             .into());
         }
-        s.k += 1;
         s.last = Some(m);
         self.sys.model.options.controller = Controller::Voltage(v);
         Ok(())
