@@ -309,3 +309,32 @@ def test_a_speed_command_needs_a_closed_loop_base_and_a_valid_range():
         dgym.DrillstringEnv(action="speed", omega_max=150.0)
     with pytest.raises(ValueError, match="controller.period"):
         dgym.DrillstringEnv(ds.Config.paper("lqr_observer"), action="speed")
+
+
+def test_with_sensors_the_agent_observes_what_they_report():
+    base = ds.Config.paper("open_loop").replace(
+        {"controller.period": 0.01, "sensors.bit_speed_noise": 0.5, "sensors.wob_delay": 0.05,
+         "sensors.seed": 4}
+    )  # fmt: skip
+    env = gymnasium.make(dgym.ENV_ID, base=base, t_end=2.0, distributions={}).unwrapped
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env)
+    assert all(_VOLTS_ADVICE in str(w.message) for w in caught)
+    runs = []
+    for _ in range(2):
+        obs, info = env.reset(seed=3)
+        noise, wob = [], []
+        for _ in range(env.n_steps):
+            obs, reward, terminated, truncated, info = env.step(np.array([501.12]))
+            noise.append(obs[4] - info["measurement"]["bit_speed"])
+            wob.append((obs[5], info["measurement"]["wob"]))
+            assert info["sensed"]["bit_speed"] == obs[4]
+        runs.append(np.array(noise))
+    np.testing.assert_array_equal(runs[0], runs[1])  # the same seed, the same noise
+    assert 0.4 < np.std(runs[0]) < 0.6
+    # The WOB seen is the exact WOB of five samples before (the 50 ms telemetry delay).
+    seen, exact = np.array(wob).T
+    np.testing.assert_allclose(seen[5:], exact[:-5], rtol=1e-12)
+    with pytest.raises(ValueError, match="whole multiple"):
+        dgym.DrillstringEnv(base, period=0.015)

@@ -109,7 +109,9 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     Parameters
     ----------
     base : Config, optional
-        The configuration every episode starts from; default ``Config.paper("open_loop")``
+        The configuration every episode starts from (with ``controller.period`` T > 0 the
+        agent observes what its ``[sensors]`` report at the last sample, and ``period`` must
+        be a whole multiple of T); default ``Config.paper("open_loop")``
         (Table 1), ``Config.paper("lqr")`` with ``action="speed"``. With ``action="voltage"``
         the agent is the controller: ``controller.kind`` becomes ``open_loop`` (its ``period``
         and the ``[sensors]`` stay). ``run.t_end`` becomes ``t_end``.
@@ -224,6 +226,16 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.stick_speed = _positive("stick_speed", stick_speed)
         kind = "open_loop" if action == "voltage" else base.controller.kind
         self.base = base.replace({"controller.kind": kind, "run.t_end": self.t_end})
+        #: The sample period of the base's sensors, s (0: the agent sees exact measurements).
+        self.sample_period = self.base.controller.period
+        if self.sample_period > 0:
+            ratio = self.period / self.sample_period
+            if abs(ratio - round(ratio)) > 1e-9 * ratio:
+                raise ValueError(
+                    f"period = {self.period!r} s must be a whole multiple of the base's"
+                    f" controller.period = {self.sample_period!r} s (its sensors sample at that"
+                    " rate)"
+                )
         self.distributions = _distributions(
             DEFAULT_DISTRIBUTIONS if distributions is None else distributions, self.base
         )
@@ -269,6 +281,7 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._done = False
         self._t = 0.0
         m = self._sim.measurement()
+        seen = self._seen(self._sim, m)
         formation: dict[str, Any] = dict(drawn)
         for name, values in layers.items():
             formation[f"formation.{name}"] = [float(v) for v in values]
@@ -278,7 +291,9 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             "t": m.t,
             "measurement": m.to_dict(),
         }
-        return self._observe(m), info
+        if seen is not m:
+            info["sensed"] = seen.to_dict()
+        return self._observe(seen), info
 
     def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         """Holds V_c = ``action`` (V; with ``action="speed"`` the command ω_d = ``action``,
@@ -294,17 +309,21 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         sim = self._sim
         self._step += 1
         target = self.t_end if self._step >= self.n_steps else self._step * self.period
-        if self.action == "voltage":
-            sim.set_voltage(value)
-        else:
-            sim.set_omega_d(value)
         error: RuntimeError | None = None
         try:
-            sim.advance_to(target)
+            if self.action == "speed":
+                sim.set_omega_d(value)
+                sim.advance_to(target)
+            elif self.sample_period > 0:  # a hold read by the sensors, which go on
+                sim.run(lambda _m, v=value: v, period=self.sample_period, until=target)
+            else:
+                sim.set_voltage(value)
+                sim.advance_to(target)
         except RuntimeError as exc:  # an integration failure: the run stops at its time
             error = exc
         failed = error is not None
         m = sim.measurement()
+        seen = self._seen(sim, m)
         events: dict[str, int] = {}
         for kind in sim.take_events()["kind"]:
             events[kind] = events.get(kind, 0) + 1
@@ -332,6 +351,8 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             "reward_terms": terms,
             "measurement": m.to_dict(),
         }
+        if seen is not m:
+            info["sensed"] = seen.to_dict()
         if terminated or truncated:
             self._done = True
             info["summary"] = sim.summary()
@@ -341,7 +362,7 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
                 raise error
             info["failure"] = dict(failure)
             self._sim = None
-        return self._observe(m), reward, terminated, truncated, info
+        return self._observe(seen), reward, terminated, truncated, info
 
     def close(self) -> None:
         """Drops the episode's simulation (``reset`` starts a new one)."""
@@ -360,6 +381,15 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"action = {v!r} {unit} is not finite")
         low, high = float(self.action_space.low[0]), float(self.action_space.high[0])
         return min(max(v, low), high)
+
+    def _seen(self, sim: Simulator, exact: Measurement) -> Measurement:
+        """What the agent observes: the sensors' reading of the last sample with a base
+        ``controller.period > 0``, else the exact measurement."""
+        if self.sample_period > 0:
+            sensed = sim.sensed()
+            if sensed is not None:
+                return sensed
+        return exact
 
     @staticmethod
     def _observe(m: Measurement) -> np.ndarray:
