@@ -31,7 +31,8 @@ pub use crate::input::{text, ConfigError, ErrorKind};
 pub use schema::{Field, Hint, Kind, Range, FIELDS, SECTIONS};
 pub use value::Value;
 
-use crate::model::sensor::SIGNALS;
+pub use crate::model::sensor::SAMPLE_MULTIPLE_RTOL;
+use crate::model::sensor::{is_whole_samples, SIGNALS};
 use crate::model::{
     ContactOptions, Controller, Derived, DragLength, InitialConditions, Interpolation, ModelError,
     ModelOptions, Params, Schedule, Sensors, Setpoints, TobModel, WallModel, TABLE1_GAINS,
@@ -528,31 +529,28 @@ impl RunConfig {
                         e.value = Some(text::repr(v));
                         return Err(e);
                     }
-                } else if what == "period" || what == "delay" {
-                    let k = (v / period).round();
-                    if (v - k * period).abs() > SAMPLE_MULTIPLE_RTOL * v.max(period) {
-                        let below = (v / period).floor().max(1.0);
-                        let mut e = ConfigError::value(
-                            &key,
-                            format!(
-                                "{key} = {} s is not a whole multiple of controller.period = {} \
-                                 s: sensors sample and delay in whole controller samples \
-                                 (allowed k * {} s, e.g. {} s or {} s)",
-                                text::repr(v),
-                                text::g(period),
-                                text::g(period),
-                                text::g(below * period),
-                                text::g((below + 1.0) * period)
-                            ),
-                            format!(
-                                "a whole multiple of controller.period = {} s",
-                                text::g(period)
-                            ),
-                        );
-                        e.number = Some(v);
-                        e.value = Some(text::repr(v));
-                        return Err(e);
-                    }
+                } else if (what == "period" || what == "delay") && !is_whole_samples(v, period) {
+                    let below = (v / period).floor().max(1.0);
+                    let mut e = ConfigError::value(
+                        &key,
+                        format!(
+                            "{key} = {} s is not a whole multiple of controller.period = {} \
+                             s: sensors sample and delay in whole controller samples \
+                             (allowed k * {} s, e.g. {} s or {} s)",
+                            text::repr(v),
+                            text::g(period),
+                            text::g(period),
+                            text::g(below * period),
+                            text::g((below + 1.0) * period)
+                        ),
+                        format!(
+                            "a whole multiple of controller.period = {} s",
+                            text::g(period)
+                        ),
+                    );
+                    e.number = Some(v);
+                    e.value = Some(text::repr(v));
+                    return Err(e);
                 }
             }
         }
@@ -683,10 +681,6 @@ impl Params {
 /// Most steps a run may be forced to take by `solver.max_step` (t_end / max_step): a smaller
 /// largest step is a slip that would run for minutes.
 pub const MAX_STEPS_AT_MAX_STEP: f64 = 1e7;
-
-/// Relative tolerance of "a whole multiple of `controller.period`" for sensor periods and
-/// delays.
-pub const SAMPLE_MULTIPLE_RTOL: f64 = 1e-9;
 
 /// Memory of one stored output sample of a single run (states, signals, mode), bytes.
 pub const BYTES_PER_SAMPLE: f64 = 420.0;

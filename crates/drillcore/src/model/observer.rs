@@ -46,7 +46,7 @@ use super::drive::{ControlError, SampledLaw};
 use super::hybrid::Drillstring;
 use super::outputs::{output_times, Simulation};
 use super::rhs::accelerations;
-use super::sensor::{Measurement, Sensors};
+use super::sensor::{Measurement, Sensors, Timing};
 use super::simulate::{run_full, run_summary};
 use super::simulator::Drive;
 use super::state::{idx, State};
@@ -450,9 +450,8 @@ pub struct SampledObserver {
     estimate: Option<f64>,
     /// Whether L is the discrete gain (`design_period = period`).
     discrete: bool,
-    /// Delay and period of the four observed signals in samples (from the sensors).
-    lag: [usize; N_MEAS],
-    every: [usize; N_MEAS],
+    /// Period and delay of the four observed signals in samples (from the sensors).
+    timing: [Timing; N_MEAS],
     /// The delay d compensated by prediction, samples (discrete gain only; else 0).
     delay: usize,
     /// (∫ω_d, ω_d) of the last samples, a ring buffer by sample index: the references of the
@@ -507,17 +506,15 @@ impl SampledObserver {
             .copy_from(&(SMatrix::<f64, N_OBS, N_OBS>::identity() * period));
         let e = block.exp();
         let z = ObservedDrillstring::new(*model, observer).initial_estimate();
-        let samples = |x: f64| (x / period).round() as usize;
         // The sensors' signals begin with the four observed ones, in the order of `meas`.
-        let observed = &sensors.signals[..N_MEAS];
-        let lag: [usize; N_MEAS] = std::array::from_fn(|i| samples(observed[i].delay));
-        let every: [usize; N_MEAS] = std::array::from_fn(|i| samples(observed[i].period).max(1));
+        let timing: [Timing; N_MEAS] =
+            std::array::from_fn(|i| Timing::of(&sensors.signals[i], period));
         let delay = if discrete {
-            lag.iter().copied().min().unwrap_or(0)
+            timing.iter().map(|t| t.lag).min().unwrap_or(0)
         } else {
             0
         };
-        let depth = (0..N_MEAS).map(|i| lag[i] + every[i]).max().unwrap_or(1) + 1;
+        let depth = timing.iter().map(Timing::depth).max().unwrap_or(1);
         Ok(Self {
             observer,
             phi: e.fixed_view::<N_OBS, N_OBS>(0, 0).into_owned(),
@@ -527,8 +524,7 @@ impl SampledObserver {
             n_k_m: model.derived.n_k_m,
             estimate: None,
             discrete,
-            lag,
-            every,
+            timing,
             delay,
             reference: vec![(0.0, 0.0); depth],
             inputs: VecDeque::with_capacity(delay + 1),
@@ -563,11 +559,8 @@ impl SampledLaw for SampledObserver {
         let depth = self.reference.len();
         self.reference[k % depth] = (sp.angle, sp.omega_d);
         // Each measurement is a deviation from the reference of the sample it was taken at
-        // (the rule of the sensor bank: the latest sensor sample that has arrived).
-        let taken = |i: usize| {
-            let j = k.saturating_sub(self.lag[i]) / self.every[i] * self.every[i];
-            self.reference[j % depth]
-        };
+        // (the sensor bank's rule, `Timing::taken`).
+        let taken = |i: usize| self.reference[self.timing[i].taken(k) % depth];
         let y = Measurements::new(
             m.table_angle - taken(meas::TABLE_ANGLE).0,
             m.table_speed - taken(meas::TABLE_SPEED).1,

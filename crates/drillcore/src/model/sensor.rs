@@ -118,6 +118,49 @@ impl Sensor {
     }
 }
 
+/// Relative tolerance of "a whole multiple of the controller period" for sensor periods and
+/// delays.
+pub const SAMPLE_MULTIPLE_RTOL: f64 = 1e-9;
+
+/// Whether `x` (s) is a whole number of controller periods `period` (s), within
+/// [`SAMPLE_MULTIPLE_RTOL`] of the larger of the two.
+pub fn is_whole_samples(x: f64, period: f64) -> bool {
+    (x - (x / period).round() * period).abs() <= SAMPLE_MULTIPLE_RTOL * x.max(period)
+}
+
+/// A sensor's timing in controller samples: it samples every `every` samples and reports
+/// `lag` samples late.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Timing {
+    /// Sample period p_i, controller samples (≥ 1).
+    pub every: usize,
+    /// Delay d_i, controller samples.
+    pub lag: usize,
+}
+
+impl Timing {
+    /// The timing of `sensor` read every `period` seconds (its period and delay are whole
+    /// multiples of `period`, checked by the configuration).
+    pub fn of(sensor: &Sensor, period: f64) -> Self {
+        let samples = |x: f64| (x / period).round() as usize;
+        Self {
+            every: samples(sensor.period).max(1),
+            lag: samples(sensor.delay),
+        }
+    }
+
+    /// The controller sample whose true value is reported at sample `k`:
+    /// j = ⌊(k − d_i) / p_i⌋ p_i (the first sample until one has arrived).
+    pub fn taken(&self, k: usize) -> usize {
+        k.saturating_sub(self.lag) / self.every * self.every
+    }
+
+    /// How many past samples [`Timing::taken`] reaches back, plus the current one.
+    pub fn depth(&self) -> usize {
+        self.lag + self.every + 1
+    }
+}
+
 /// The sensors of every signal and the noise seed.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Sensors {
@@ -140,8 +183,7 @@ impl Sensors {
 pub struct SensorBank {
     sensors: Sensors,
     /// Period and delay of each signal in controller samples.
-    every: [usize; N_SIGNALS],
-    lag: [usize; N_SIGNALS],
+    timing: [Timing; N_SIGNALS],
     /// True values of the last `history.len()` samples (ring buffer by sample index).
     history: Vec<[f64; N_SIGNALS]>,
     /// Samples taken so far.
@@ -155,10 +197,8 @@ impl SensorBank {
     /// The sensors of `sensors` read every `period` seconds (the controller's sample period;
     /// their periods and delays are whole multiples of it, checked by the configuration).
     pub fn new(sensors: Sensors, period: f64) -> Self {
-        let samples = |x: f64| (x / period).round() as usize;
-        let every = sensors.signals.map(|s| samples(s.period).max(1));
-        let lag = sensors.signals.map(|s| samples(s.delay));
-        let depth = (0..N_SIGNALS).map(|i| lag[i] + every[i]).max().unwrap_or(1) + 1;
+        let timing = sensors.signals.map(|s| Timing::of(&s, period));
+        let depth = timing.iter().map(Timing::depth).max().unwrap_or(1);
         let rng = std::array::from_fn(|i| {
             let mut r = ChaCha8Rng::seed_from_u64(sensors.seed);
             r.set_stream(i as u64);
@@ -166,8 +206,7 @@ impl SensorBank {
         });
         Self {
             sensors,
-            every,
-            lag,
+            timing,
             history: vec![[0.0; N_SIGNALS]; depth],
             k: 0,
             last: [None; N_SIGNALS],
@@ -189,7 +228,7 @@ impl SensorBank {
         let mut out = [0.0; N_SIGNALS];
         for (i, slot) in out.iter_mut().enumerate() {
             let s = &self.sensors.signals[i];
-            let j = k.saturating_sub(self.lag[i]) / self.every[i] * self.every[i];
+            let j = self.timing[i].taken(k);
             *slot = match self.last[i] {
                 Some((jj, reading)) if jj == j => reading,
                 _ => {

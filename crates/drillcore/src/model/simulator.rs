@@ -23,7 +23,7 @@ use super::formation::Formation;
 use super::hybrid::{lateral_r, Drillstring};
 use super::log::ModelEvent;
 use super::outputs::{output_times, Simulation};
-use super::sensor::{Measurement, SensorBank, Sensors, SIGNALS};
+use super::sensor::{is_whole_samples, Measurement, SensorBank, Sensors, SIGNALS};
 use super::setpoint::{Interpolation, Schedule};
 use super::state::{to_internal, to_public};
 use super::summary::{sample, RunSummary, Sample, Summary, SummaryAccumulator};
@@ -645,8 +645,7 @@ fn check_sensors(sensors: &Sensors, period: f64) -> Result<(), ModelError> {
                     allowed: ">= 0 and finite",
                 });
             }
-            let samples = v / period;
-            if k < 2 && (samples - samples.round()).abs() > 1e-9 * samples.max(1.0) {
+            if k < 2 && !is_whole_samples(v, period) {
                 return Err(ModelError::InvalidOption {
                     field,
                     value: v,
