@@ -32,6 +32,7 @@ from typing import Any, SupportsFloat
 import numpy as np
 
 from ._extras import missing_extra
+from ._schema import FIELDS
 
 try:
     import gymnasium
@@ -43,7 +44,7 @@ from .config import Config
 from .errors import ConfigError, ConfigTypeError
 from .formation import Distribution, RandomLayers, distribution_from_dict
 from .result import STICK_SPEED
-from .simulator import Measurement, Simulator
+from .simulator import Measurement, Simulator, _number
 from .streams import case_rng
 
 __all__ = [
@@ -78,8 +79,10 @@ OBSERVATION_UNITS = ("rad/s", "rad", "A", "N m", "rad/s", "N", "rad/s")
 #: (``info["measurement"]`` has the values as measured).
 #: What the agent sets: the motor voltage, or the speed command of the base's controller.
 ACTIONS = ("voltage", "speed")
-#: Largest speed command, rad/s (the range of ``params.omega_d``).
-OMEGA_LIMIT = 100.0
+#: Largest speed command, rad/s (the upper end of the schema's range of ``params.omega_d``).
+OMEGA_LIMIT: float = next(
+    r["range"][1] for r in FIELDS if r["section"] == "params" and r["name"] == "omega_d"
+)
 OBSERVATION_LOW = np.array([-1e3, -1e4, -1e5, -1e6, -1e3, 0.0, 0.0])
 OBSERVATION_HIGH = np.array([1e3, 1e4, 1e5, 1e6, 1e3, 1e7, 1e3])
 
@@ -416,9 +419,7 @@ if ENV_ID not in gymnasium.registry:
 
 
 def _finite(name: str, value: object) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
-        raise TypeError(f"{name} must be a number, got {type(value).__name__} {value!r}")
-    v = float(value)
+    v = _number(name, value)
     if not math.isfinite(v):
         raise ValueError(f"{name} = {v!r} must be finite")
     return v

@@ -633,6 +633,9 @@ pub fn section_fields(section: &str) -> impl Iterator<Item = &'static Field> + '
     FIELDS.iter().filter(move |f| f.section == section)
 }
 
+/// The range of a desired rotary speed, `params.omega_d` and the points of `setpoint.omega_d`.
+const OMEGA_D: Range = Range::new(Some(0.0), Some(100.0), false, true);
+
 macro_rules! param {
     ($name:ident, $sym:literal, $unit:literal, $range:expr, $hint:ident, $doc:literal) => {
         Field {
@@ -1116,7 +1119,7 @@ pub static FIELDS: &[Field] = &[
         omega_d,
         "omega_d",
         "rad/s",
-        Range::new(Some(0.0), Some(100.0), false, true),
+        OMEGA_D,
         Rpm,
         "desired rotary table speed"
     ),
@@ -1243,7 +1246,7 @@ pub static FIELDS: &[Field] = &[
         doc: "schedule of the desired rotary table speed, [t, omega_d] pairs; [] = the constant params.omega_d",
         hint: Hint::Rpm,
         kind: Kind::Points {
-            range: Range::new(Some(0.0), Some(100.0), false, true),
+            range: OMEGA_D,
             interpolation: |c| c.setpoint.interpolation,
             get: |c| c.setpoint.omega_d,
             set: |c, s| c.setpoint.omega_d = s,
