@@ -1,6 +1,8 @@
 //! The outputs of one run as Python objects: times, events, statistics and summary at once,
 //! states and signals behind the [`Outputs`] handle.
 
+use drillcore::integrate::Stats;
+use drillcore::model::summary::Summary;
 use drillcore::model::{self, ContactMode, ModelEvent, Simulation};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
@@ -66,6 +68,29 @@ impl Outputs {
     }
 }
 
+/// The integrator counters (`n_rhs`, `n_accepted`, `n_rejected`, `n_events`, `stiff`).
+pub fn stats_to_dict<'py>(py: Python<'py>, s: &Stats) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("n_rhs", s.n_rhs)?;
+    d.set_item("n_accepted", s.n_accepted)?;
+    d.set_item("n_rejected", s.n_rejected)?;
+    d.set_item("n_events", s.n_events)?;
+    d.set_item("stiff", s.stiff)?;
+    Ok(d)
+}
+
+/// The run summary: its float and count metrics by name.
+pub fn summary_to_dict<'py>(py: Python<'py>, summary: &Summary) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, v) in summary.floats() {
+        d.set_item(name, v)?;
+    }
+    for (name, v) in summary.counts() {
+        d.set_item(name, v)?;
+    }
+    Ok(d)
+}
+
 /// Converts a finished run: the output times, events, statistics and summary at once, the
 /// states and signals behind an [`Outputs`] handle.
 pub fn simulation_to_dict(py: Python<'_>, sim: Simulation) -> PyResult<Bound<'_, PyDict>> {
@@ -74,24 +99,10 @@ pub fn simulation_to_dict(py: Python<'_>, sim: Simulation) -> PyResult<Bound<'_,
     out.set_item("state_names", PyList::new(py, model::PUBLIC_NAMES)?)?;
     out.set_item("events", events_to_dict(py, &sim.events)?)?;
 
-    let s = &sim.stats;
-    let stats = PyDict::new(py);
-    stats.set_item("n_rhs", s.n_rhs)?;
-    stats.set_item("n_accepted", s.n_accepted)?;
-    stats.set_item("n_rejected", s.n_rejected)?;
-    stats.set_item("n_events", s.n_events)?;
-    stats.set_item("stiff", s.stiff)?;
+    let stats = stats_to_dict(py, &sim.stats)?;
     stats.set_item("frictionless_fallbacks", sim.frictionless_fallbacks)?;
     out.set_item("stats", stats)?;
-
-    let summary = PyDict::new(py);
-    for (name, v) in sim.summary.floats() {
-        summary.set_item(name, v)?;
-    }
-    for (name, v) in sim.summary.counts() {
-        summary.set_item(name, v)?;
-    }
-    out.set_item("summary", summary)?;
+    out.set_item("summary", summary_to_dict(py, &sim.summary)?)?;
     out.set_item("f_bar", sim.f_bar)?;
 
     match &sim.failure {

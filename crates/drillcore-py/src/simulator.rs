@@ -76,32 +76,36 @@ impl PyMeasurement {
     /// The fields as a dict.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        d.set_item("t", self.t)?;
-        d.set_item("table_angle", self.table_angle)?;
-        d.set_item("table_speed", self.table_speed)?;
-        d.set_item("current", self.current)?;
-        d.set_item("top_torque", self.top_torque)?;
-        d.set_item("bit_speed", self.bit_speed)?;
-        d.set_item("wob", self.wob)?;
-        d.set_item("omega_d", self.omega_d)?;
-        d.set_item("angle", self.angle)?;
+        for (name, v) in self.fields() {
+            d.set_item(name, v)?;
+        }
         Ok(d)
     }
 
     fn __repr__(&self) -> String {
-        format!(
-            "Measurement(t={}, table_angle={}, table_speed={}, current={}, top_torque={}, \
-             bit_speed={}, wob={}, omega_d={}, angle={})",
-            self.t,
-            self.table_angle,
-            self.table_speed,
-            self.current,
-            self.top_torque,
-            self.bit_speed,
-            self.wob,
-            self.omega_d,
-            self.angle
-        )
+        let fields: Vec<String> = self
+            .fields()
+            .iter()
+            .map(|(name, v)| format!("{name}={v}"))
+            .collect();
+        format!("Measurement({})", fields.join(", "))
+    }
+}
+
+impl PyMeasurement {
+    /// The fields by name, in declaration order.
+    fn fields(&self) -> [(&'static str, f64); 9] {
+        [
+            ("t", self.t),
+            ("table_angle", self.table_angle),
+            ("table_speed", self.table_speed),
+            ("current", self.current),
+            ("top_torque", self.top_torque),
+            ("bit_speed", self.bit_speed),
+            ("wob", self.wob),
+            ("omega_d", self.omega_d),
+            ("angle", self.angle),
+        ]
     }
 }
 
@@ -186,13 +190,13 @@ impl PySimulator {
     }
 
     fn with<T>(&self, f: impl FnOnce(&mut model::Simulator) -> T) -> PyResult<T> {
-        match self.guard()?.as_mut() {
-            Some(sim) => Ok(f(sim)),
-            None => Err(PyRuntimeError::new_err(
-                "the simulator has finished: finish() was called",
-            )),
-        }
+        self.guard()?.as_mut().map(f).ok_or_else(finished)
     }
+}
+
+/// The error of a call after `finish`.
+fn finished() -> PyErr {
+    PyRuntimeError::new_err("the simulator has finished: finish() was called")
 }
 
 /// Maps a stepping error: a bad state or time is a `ValueError`, a configuration error a
@@ -331,43 +335,25 @@ impl PySimulator {
     /// The events since the last call, as columns.
     fn take_events<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let mut guard = self.guard()?;
-        let sim = guard
-            .as_mut()
-            .ok_or_else(|| PyRuntimeError::new_err("the simulator has finished"))?;
+        let sim = guard.as_mut().ok_or_else(finished)?;
         outputs::events_to_dict(py, sim.take_events())
     }
 
     /// The summary of the outputs so far.
     fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let summary = self.with(|s| s.summary())?;
-        let d = PyDict::new(py);
-        for (name, v) in summary.floats() {
-            d.set_item(name, v)?;
-        }
-        for (name, v) in summary.counts() {
-            d.set_item(name, v)?;
-        }
-        Ok(d)
+        outputs::summary_to_dict(py, &self.with(|s| s.summary())?)
     }
 
     /// Integrator counters since the start.
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let s = self.with(|s| s.stats())?;
-        let d = PyDict::new(py);
-        d.set_item("n_rhs", s.n_rhs)?;
-        d.set_item("n_accepted", s.n_accepted)?;
-        d.set_item("n_rejected", s.n_rejected)?;
-        d.set_item("n_events", s.n_events)?;
-        Ok(d)
+        outputs::stats_to_dict(py, &self.with(|s| s.stats())?)
     }
 
     /// Advances to `t` with the GIL released (Ctrl-C interrupts it).
     fn advance_to(&self, py: Python<'_>, t: f64) -> PyResult<()> {
         let mut guard = self.guard()?;
-        let sim = guard
-            .as_mut()
-            .ok_or_else(|| PyRuntimeError::new_err("the simulator has finished"))?;
-        if sim.sensed().is_some() {
+        let sim = guard.as_mut().ok_or_else(finished)?;
+        if lock(&self.installed).is_some() {
             // A Python controller in the loop: integrate on this thread (the callable needs it).
             let result = py.detach(|| sim.advance_to(t));
             return result.map_err(|e| step_err(py, &e, lock(&self.error).take()));
@@ -402,9 +388,7 @@ impl PySimulator {
             )));
         }
         let mut guard = self.guard()?;
-        let sim = guard
-            .as_mut()
-            .ok_or_else(|| PyRuntimeError::new_err("the simulator has finished"))?;
+        let sim = guard.as_mut().ok_or_else(finished)?;
         *lock(&self.error) = None;
         let until = until.unwrap_or_else(|| sim.t_end());
         // The controller already in the loop, called again: the run goes on as one long run
@@ -437,10 +421,7 @@ impl PySimulator {
 
     /// Ends the run: the dict of `_drillcore.simulate`.
     fn finish<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let sim = self
-            .guard()?
-            .take()
-            .ok_or_else(|| PyRuntimeError::new_err("the simulator has finished"))?;
+        let sim = self.guard()?.take().ok_or_else(finished)?;
         outputs::simulation_to_dict(py, sim.finish())
     }
 }
