@@ -58,24 +58,6 @@ impl PiController {
     }
 }
 
-/// Weighted RMS norm `sqrt(mean((v_i / sk_i)²))`, `sk_i = atol_i + rtol_i max(|a_i|, |b_i|)`.
-#[inline]
-pub fn error_norm<const N: usize>(
-    v: &SVector<f64, N>,
-    a: &SVector<f64, N>,
-    b: &SVector<f64, N>,
-    rtol: &SVector<f64, N>,
-    atol: &SVector<f64, N>,
-) -> f64 {
-    let mut s = 0.0;
-    for i in 0..N {
-        let sk = atol[i] + rtol[i] * a[i].abs().max(b[i].abs());
-        let q = v[i] / sk;
-        s += q * q;
-    }
-    (s / N as f64).sqrt()
-}
-
 /// Hairer's initial step guess for a method of order `order` (one extra `f` evaluation,
 /// done by the caller: `f1 = f(t0 + h0, y0 + h0 f0)` for the returned trial `h0`).
 ///

@@ -6,6 +6,7 @@ use nalgebra::SVector;
 use super::controller::{self, PiController};
 use super::dense::Dense;
 use super::error::SolveError;
+use super::lane::Lane;
 use super::options::{Options, Stats};
 use super::system::System;
 use super::tableau::{A, C, E, ORDER};
@@ -38,6 +39,10 @@ pub struct Dopri5<const N: usize> {
     attempts: usize,
     stiff_hits: u32,
     nonstiff_hits: u32,
+    /// A non-finite trial since the last accepted step (names the failure at the step floor).
+    non_finite: bool,
+    /// Who evaluates the stages of an attempt.
+    source: Source,
     /// Dense output of the last accepted step.
     pub dense: Dense<N>,
     /// Counters.
@@ -75,6 +80,8 @@ impl<const N: usize> Dopri5<N> {
             attempts: 0,
             stiff_hits: 0,
             nonstiff_hits: 0,
+            non_finite: false,
+            source: Source::Own,
             dense: Dense::new(t0, &y0),
             stats: Stats::default(),
         }
@@ -149,31 +156,21 @@ impl<const N: usize> Dopri5<N> {
         }
     }
 
-    /// The six new stages of a step of size `h`; leaves the 5th-order solution in `y1`, the
-    /// stage-6 argument in `y_stage6` and returns the scaled error norm.
+    /// The six new stages of a step of size `h` ([`stages`]); leaves the 5th-order solution in
+    /// `y1`, the stage-6 argument in `y_stage6` and returns the scaled error norm.
     fn attempt<S: System<N>>(&mut self, sys: &S, h: f64, opts: &Options<N>) -> f64 {
-        for s in 1..7 {
-            let mut arg = self.y;
-            for (j, a) in A[s].iter().enumerate().take(s) {
-                if *a != 0.0 {
-                    arg += self.k[j] * (h * a);
-                }
-            }
-            sys.rhs(self.t + C[s] * h, &arg, &mut self.k[s]);
-            match s {
-                5 => self.y_stage6 = arg,
-                6 => self.y1 = arg,
-                _ => {}
-            }
-        }
         self.stats.n_rhs += 6;
-        let mut err = SVector::<f64, N>::zeros();
-        for (j, e) in E.iter().enumerate() {
-            if *e != 0.0 {
-                err += self.k[j] * (h * e);
-            }
-        }
-        controller::error_norm(&err, &self.y, &self.y1, &opts.rtol, &opts.atol)
+        stages(
+            self.t,
+            h,
+            &self.y,
+            &mut self.k,
+            &mut self.y_stage6,
+            &mut self.y1,
+            &opts.rtol,
+            &opts.atol,
+            &mut |t, y: &SVector<f64, N>, dy: &mut SVector<f64, N>| sys.rhs(t, y, dy),
+        )
     }
 
     /// Hairer's stiffness test on an accepted step: `h |f(y1) − f(y_stage6)| / |y1 − y_stage6|`
@@ -199,7 +196,10 @@ impl<const N: usize> Dopri5<N> {
     }
 
     /// Takes one accepted step towards `t_end` (rejecting and retrying as needed), leaves its
-    /// interpolant in `self.dense` and advances `(t, y)`. A step cut short to land on `t_end`
+    /// interpolant in `self.dense`, advances `(t, y)` and returns `true`. With the stages
+    /// evaluated outside (`Dopri5::await_stages`, the ensemble engine) it returns `false` instead when it needs an
+    /// attempt that has not been evaluated: the attempt is posted (`Dopri5::posted`), and the
+    /// call is repeated after `Dopri5::fulfil`. A step cut short to land on `t_end`
     /// does not shrink the next proposed step below the one it was cut from (`t_end` may be an
     /// intermediate stop, such as a controller's sample instant).
     pub fn step<S: System<N>>(
@@ -207,8 +207,7 @@ impl<const N: usize> Dopri5<N> {
         sys: &S,
         t_end: f64,
         opts: &Options<N>,
-    ) -> Result<(), SolveError> {
-        let mut non_finite = false;
+    ) -> Result<bool, SolveError> {
         loop {
             let proposed = self.h;
             let mut h = proposed;
@@ -219,7 +218,7 @@ impl<const N: usize> Dopri5<N> {
                 });
             }
             if 0.1 * h.abs() <= self.t.abs() * UROUND || h < opts.min_step {
-                return Err(if non_finite {
+                return Err(if self.non_finite {
                     SolveError::NonFinite { t: self.t }
                 } else {
                     SolveError::StepSizeTooSmall { t: self.t, h }
@@ -229,12 +228,23 @@ impl<const N: usize> Dopri5<N> {
             if last {
                 h = t_end - self.t;
             }
+            let err = match self.source {
+                Source::Own => self.attempt(sys, h, opts),
+                Source::Await { .. } => {
+                    self.source = Source::Await { h: Some(h) };
+                    return Ok(false);
+                }
+                Source::Ready { h: posted, err } => {
+                    debug_assert_eq!(posted.to_bits(), h.to_bits(), "the posted step changed");
+                    self.source = Source::Await { h: None };
+                    err
+                }
+            };
             self.attempts += 1;
-            let err = self.attempt(sys, h, opts);
             if !err.is_finite() {
                 // An overflow or a NaN inside the step: retry smaller; if it persists down to
                 // the step floor the right-hand side itself is at fault.
-                non_finite = true;
+                self.non_finite = true;
                 self.stats.n_rejected += 1;
                 self.rejected_last = true;
                 self.h = h * MIN_FACTOR_ON_NAN;
@@ -261,8 +271,9 @@ impl<const N: usize> Dopri5<N> {
                     h_new = h_new.min(h);
                 }
                 self.rejected_last = false;
+                self.non_finite = false;
                 self.h = h_new;
-                return Ok(());
+                return Ok(true);
             }
             self.h = self.controller.reject(h, err);
             self.rejected_last = true;
@@ -271,6 +282,116 @@ impl<const N: usize> Dopri5<N> {
             }
         }
     }
+}
+
+/// Who evaluates the stages of an attempt.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Source {
+    /// The stepper, through its system's right-hand side.
+    Own,
+    /// The caller (an ensemble): `h` is the posted attempt's step size, if one is posted.
+    Await { h: Option<f64> },
+    /// The caller has evaluated the posted attempt of size `h`: its scaled error norm.
+    Ready { h: f64, err: f64 },
+}
+
+impl<const N: usize> Dopri5<N> {
+    /// From now on the stages of every attempt are evaluated by the caller (the ensemble
+    /// engine, several cases at a time): [`Dopri5::step`] posts them instead.
+    pub(crate) fn await_stages(&mut self) {
+        self.source = Source::Await { h: None };
+    }
+
+    /// The posted attempt: time, step size, state and FSAL derivative `k[0] = f(t, y)`.
+    pub(crate) fn posted(&self) -> Option<(f64, f64, &SVector<f64, N>, &SVector<f64, N>)> {
+        match self.source {
+            Source::Await { h: Some(h) } => Some((self.t, h, &self.y, &self.k[0])),
+            _ => None,
+        }
+    }
+
+    /// Hands in the evaluated posted attempt: `write` fills the stages `k[1..7]`, the stage-6
+    /// argument and the 5th-order solution, and returns the scaled error norm ([`stages`]).
+    pub(crate) fn fulfil(
+        &mut self,
+        write: impl FnOnce(&mut [SVector<f64, N>; 7], &mut SVector<f64, N>, &mut SVector<f64, N>) -> f64,
+    ) {
+        let Source::Await { h: Some(h) } = self.source else {
+            panic!("no attempt is posted");
+        };
+        let err = write(&mut self.k, &mut self.y_stage6, &mut self.y1);
+        self.stats.n_rhs += 6;
+        self.source = Source::Ready { h, err };
+    }
+}
+
+/// The right-hand side of [`stages`]: a closure, or a type whose `eval` is inlined into the
+/// caller (the ensemble's kernel, compiled for the vector instructions it runs with).
+pub(crate) trait StageRhs<L, const N: usize> {
+    /// Writes f(t, y) into `dy`.
+    fn eval(&mut self, t: L, y: &SVector<L, N>, dy: &mut SVector<L, N>);
+}
+
+impl<L, const N: usize, F: FnMut(L, &SVector<L, N>, &mut SVector<L, N>)> StageRhs<L, N> for F {
+    #[inline(always)]
+    fn eval(&mut self, t: L, y: &SVector<L, N>, dy: &mut SVector<L, N>) {
+        self(t, y, dy)
+    }
+}
+
+/// The six new stages of a Dormand–Prince attempt of size `h` from `(t, y)` with
+/// `k[0] = f(t, y)`, in any [`Lane`] type (one case at `f64`, several side by side): writes
+/// `k[1..7]`, the stage-6 argument `y_stage6` and the 5th-order solution `y1`, and returns the
+/// RMS error norm of the embedded estimate, `sk_i = atol_i + rtol_i max(|y_i|, |y1_i|)`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn stages<L: Lane, const N: usize>(
+    t: L,
+    h: L,
+    y: &SVector<L, N>,
+    k: &mut [SVector<L, N>; 7],
+    y_stage6: &mut SVector<L, N>,
+    y1: &mut SVector<L, N>,
+    rtol: &SVector<L, N>,
+    atol: &SVector<L, N>,
+    rhs: &mut impl StageRhs<L, N>,
+) -> L {
+    // Each stage argument is summed in place, component by component (no copies of the lane
+    // vectors; the order of the additions is that of the tableau row).
+    let mut arg = *y;
+    for s in 1..7 {
+        let row: [L; 7] = std::array::from_fn(|j| h * L::splat(A[s][j]));
+        let (done, next) = k.split_at_mut(s);
+        let target = match s {
+            5 => &mut *y_stage6,
+            6 => &mut *y1,
+            _ => &mut arg,
+        };
+        for i in 0..N {
+            let mut a = y[i];
+            for (j, kj) in done.iter().enumerate() {
+                if A[s][j] != 0.0 {
+                    a += kj[i] * row[j];
+                }
+            }
+            target[i] = a;
+        }
+        rhs.eval(t + L::splat(C[s]) * h, target, &mut next[0]);
+    }
+    let he: [L; 7] = std::array::from_fn(|j| h * L::splat(E[j]));
+    let mut sum = L::splat(0.0);
+    for i in 0..N {
+        let mut err = L::splat(0.0);
+        for (j, kj) in k.iter().enumerate() {
+            if E[j] != 0.0 {
+                err += kj[i] * he[j];
+            }
+        }
+        let sk = atol[i] + rtol[i] * y[i].abs().max(y1[i].abs());
+        let q = err / sk;
+        sum += q * q;
+    }
+    (sum / L::splat(N as f64)).sqrt()
 }
 
 /// Step reduction after a non-finite trial step.

@@ -113,6 +113,8 @@ pub struct Integrator<const N: usize> {
     rate: EventRate,
     guard: Guard,
     hits: Vec<EventHit>,
+    /// The last advance stopped at a posted attempt.
+    suspended: bool,
 }
 
 impl<const N: usize> Integrator<N> {
@@ -140,6 +142,7 @@ impl<const N: usize> Integrator<N> {
             scratch,
             guard: Guard::default(),
             hits: Vec::new(),
+            suspended: false,
         })
     }
 
@@ -171,6 +174,26 @@ impl<const N: usize> Integrator<N> {
     /// Sets the flag that stops the integration at its next step (`Options::cancel`).
     pub fn set_cancel(&mut self, cancel: Option<super::Cancel>) {
         self.opts.cancel = cancel;
+    }
+
+    /// From now on the stages of every attempt are evaluated by the caller, several
+    /// integrations side by side: [`Integrator::advance_or_post`] returns when its next
+    /// attempt is posted ([`Integrator::posted`]) and goes on after [`Integrator::fulfil`].
+    pub(crate) fn await_stages(&mut self) {
+        self.stepper.await_stages();
+    }
+
+    /// The posted attempt: time, step size, state and the derivative at it.
+    pub(crate) fn posted(&self) -> Option<(f64, f64, &SVector<f64, N>, &SVector<f64, N>)> {
+        self.stepper.posted()
+    }
+
+    /// Hands in the evaluated posted attempt (see `Dopri5::fulfil`).
+    pub(crate) fn fulfil(
+        &mut self,
+        write: impl FnOnce(&mut [SVector<f64, N>; 7], &mut SVector<f64, N>, &mut SVector<f64, N>) -> f64,
+    ) {
+        self.stepper.fulfil(write);
     }
 
     /// The events handled since the start (or since the last [`Integrator::clear_events`]), in
@@ -231,16 +254,33 @@ impl<const N: usize> Integrator<N> {
         t_out: &[f64],
         out: &mut dyn FnMut(&S, f64, &SVector<f64, N>),
     ) -> Result<Termination, SolveError> {
+        let done = self.advance_or_post(sys, t_stop, t_out, out)?;
+        Ok(done.expect("the stepper evaluates its own stages unless they are awaited"))
+    }
+
+    /// [`Integrator::advance_to`] that, once the stages are evaluated outside
+    /// ([`Integrator::await_stages`]), returns `Ok(None)` when the next attempt is posted; the
+    /// same call again (with the rest of `t_out`) goes on after [`Integrator::fulfil`].
+    pub(crate) fn advance_or_post<S: System<N>>(
+        &mut self,
+        sys: &mut S,
+        t_stop: f64,
+        t_out: &[f64],
+        out: &mut dyn FnMut(&S, f64, &SVector<f64, N>),
+    ) -> Result<Option<Termination>, SolveError> {
         let t0 = self.stepper.t;
         if !(t_stop.is_finite() && t_stop > t0) {
             return Err(SolveError::InvalidTimeSpan { t0, t_end: t_stop });
         }
-        let mut previous = t0;
-        for (index, &t) in t_out.iter().enumerate() {
-            if !(t >= previous && t <= t_stop) {
-                return Err(SolveError::InvalidOutputTime { index, t });
+        if !std::mem::take(&mut self.suspended) {
+            // (A call going on after a suspension has the rest of the checked times.)
+            let mut previous = t0;
+            for (index, &t) in t_out.iter().enumerate() {
+                if !(t >= previous && t <= t_stop) {
+                    return Err(SolveError::InvalidOutputTime { index, t });
+                }
+                previous = t;
             }
-            previous = t;
         }
         if !self.started {
             self.stepper.start(sys, t_stop, &self.opts)?;
@@ -256,7 +296,10 @@ impl<const N: usize> Integrator<N> {
             if opts.cancel.is_some_and(|c| c.requested()) {
                 return Err(SolveError::Interrupted { t: stepper.t });
             }
-            stepper.step(sys, t_stop, opts)?;
+            if !stepper.step(sys, t_stop, opts)? {
+                self.suspended = true;
+                return Ok(None);
+            }
             if n_events > 0 {
                 sys.events(stepper.t, &stepper.y, &mut scratch.g_end);
             }
@@ -310,7 +353,7 @@ impl<const N: usize> Integrator<N> {
                         stepper.y = y;
                         self.started = false;
                         sys.events(t_event, &y, &mut scratch.g_prev);
-                        return Ok(Termination::Stopped { t: t_event, index });
+                        return Ok(Some(Termination::Stopped { t: t_event, index }));
                     }
                 }
                 self.rate.record(t_event)?;
@@ -330,7 +373,7 @@ impl<const N: usize> Integrator<N> {
             stepper.restart(sys, t_event, y, t_stop, opts, reset)?;
             sys.events(t_event, &y, &mut scratch.g_prev);
         }
-        Ok(Termination::Completed)
+        Ok(Some(Termination::Completed))
     }
 }
 

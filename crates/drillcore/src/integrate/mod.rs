@@ -6,6 +6,7 @@
 //! * `tableau` (internal): the Dormand–Prince 5(4) coefficients and their self-checks;
 //! * [`dense`]: the 4th-order continuous extension used for output and event location;
 //! * `controller` (internal): PI step-size control and Hairer's initial step;
+//! * [`lane`]: the number types of lane-generic code (`f64`, [`lane::Lanes`] of several cases);
 //! * [`dopri5`]: one adaptive step (FSAL, error estimate, stiffness detection);
 //! * `events` (internal): sign-change detection with interior sampling and root refinement;
 //! * [`options`]: the [`Options`] of an integration and its [`Stats`];
@@ -62,6 +63,7 @@ pub mod dopri5;
 pub mod error;
 mod events;
 pub mod integrator;
+pub mod lane;
 pub mod options;
 pub mod solve;
 pub mod system;
