@@ -7,8 +7,10 @@
 //! * One case failing — an invalid configuration, an integration failure (step-size
 //!   underflow, step budget, event storm, non-finite state) or even a panic — is recorded in
 //!   its [`CaseResult::failure`] and does not affect the others.
-//! * Results are in input order and each case is computed sequentially on one thread, so they
-//!   are bitwise identical whatever the number of threads.
+//! * Results are in input order and each case is computed by one thread, so they are bitwise
+//!   identical whatever the number of threads. By default ([`Engine`]) a thread runs several
+//!   cases side by side in SIMD lanes ([`crate::model::ensemble`]); a case's result does not
+//!   depend on which cases share its lanes, and agrees with the scalar engine to round-off.
 //! * Optionally ([`run_batch_series`]) a decimated series of selected signals is kept per case
 //!   (every k-th summary sample), memory O(signals × samples / k) per case.
 //! * A local [`rayon::ThreadPool`] is built per call with the requested number of threads
@@ -23,8 +25,10 @@ use thiserror::Error;
 
 use crate::config::{schema, ConfigError, Kind, RunConfig, Value, FIELDS};
 use crate::integrate::Cancel;
+use crate::model::ensemble::{self, Ended, Width};
 use crate::model::formation::{resolve, LayerTemplate, LAYER_FIELDS};
-use crate::model::simulate::simulate_summary_with;
+use crate::model::simulate::{simulate_summary_with, start_summary};
+use crate::model::simulator::Drive;
 use crate::model::summary::Sample;
 use crate::model::{simulate_observed_summary, ObserverController};
 use crate::model::{Formation, ModelError, ModelOptions, Params, RunSummary};
@@ -248,54 +252,166 @@ pub enum BatchError {
     },
 }
 
+/// Which engine runs a batch. A case's result depends only on the case and the engine (not on
+/// the thread count, the chunks or its neighbours); the two engines agree to round-off (the
+/// ensemble's vector sin/cos/exp, docs/performance.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Engine {
+    /// One case at a time per thread.
+    Scalar,
+    /// Several cases side by side in SIMD lanes per thread ([`crate::model::ensemble`]).
+    Ensemble(Width),
+}
+
+impl Engine {
+    /// The names [`Engine::from_name`] accepts.
+    pub const NAMES: &'static str = "'auto', 'scalar', 'lanes4' or 'lanes8'";
+
+    /// `auto` (the default), `scalar`, `lanes4` (4 lanes) or `lanes8` (8 lanes).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "auto" => Some(Engine::default()),
+            "scalar" => Some(Engine::Scalar),
+            "lanes4" => Some(Engine::Ensemble(Width::Four)),
+            "lanes8" => Some(Engine::Ensemble(Width::Eight)),
+            _ => None,
+        }
+    }
+}
+
+impl Default for Engine {
+    /// The ensemble at the widest width the CPU runs ([`Width::detect`]).
+    fn default() -> Self {
+        Engine::Ensemble(Width::detect())
+    }
+}
+
 /// Runs one case (summary only), turning every failure into data.
 pub fn run_case(case: &Case) -> CaseResult {
     run_built(|| Ok(case.clone()), None)
+}
+
+/// Appends sample `i` to the kept series of `spec` if it is on the decimated grid.
+fn keep_sample(spec: Option<&SeriesSpec>, kept: &mut [Vec<f64>], i: usize, x: &Sample) {
+    if let Some(spec) = spec {
+        if i.is_multiple_of(spec.every.max(1)) {
+            for (v, sig) in kept.iter_mut().zip(&spec.signals) {
+                v.push(sig.of(x));
+            }
+        }
+    }
+}
+
+fn no_series(series: Option<&SeriesSpec>) -> Vec<Vec<f64>> {
+    series.map_or_else(Vec::new, |s| vec![Vec::new(); s.signals.len()])
 }
 
 fn run_built(
     build: impl FnOnce() -> Result<Case, ModelError>,
     series: Option<&SeriesSpec>,
 ) -> CaseResult {
-    let mut kept: Vec<Vec<f64>> =
-        series.map_or_else(Vec::new, |s| vec![Vec::new(); s.signals.len()]);
+    let mut kept = no_series(series);
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         let case = build()?;
-        let mut keep = |i: usize, x: &Sample| {
-            if let Some(spec) = series {
-                if i.is_multiple_of(spec.every.max(1)) {
-                    for (v, sig) in kept.iter_mut().zip(&spec.signals) {
-                        v.push(sig.of(x));
-                    }
-                }
-            }
-        };
+        let mut keep = |i: usize, x: &Sample| keep_sample(series, &mut kept, i, x);
         let (p, o, f) = (&case.params, &case.options, &case.formation);
         match &case.observer {
             None => simulate_summary_with(p, o, f, &mut keep),
             Some(obs) => simulate_observed_summary(p, o, f, obs, &mut keep),
         }
-    }));
+    }))
+    .map_err(panic_message);
+    case_result(outcome, kept)
+}
+
+/// The result of a case from how it ended: its summary, an invalid configuration, or a panic.
+fn case_result(
+    outcome: Result<Result<RunSummary, ModelError>, String>,
+    series: Vec<Vec<f64>>,
+) -> CaseResult {
     let (run, failure) = match outcome {
         Ok(Ok(run)) => {
             let failure = run.failure.clone().map(CaseFailure::Model);
             (run, failure)
         }
         Ok(Err(e)) => (RunSummary::default(), Some(CaseFailure::Model(e))),
-        Err(payload) => {
-            let message = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into());
-            (RunSummary::default(), Some(CaseFailure::Panic(message)))
-        }
+        Err(message) => (RunSummary::default(), Some(CaseFailure::Panic(message))),
     };
     CaseResult {
         run,
         failure,
-        series: kept,
+        series,
     }
+}
+
+fn panic_message(payload: Box<dyn std::any::Any + Send>) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
+}
+
+/// A case of an ensemble block in its lane: its index and kept series.
+struct InLane {
+    index: usize,
+    kept: Vec<Vec<f64>>,
+}
+
+/// Runs the cases `range` on the calling thread in the lanes of `width`; a case the lanes do
+/// not take (the continuous observer, a configuration that fails, a run that cannot start)
+/// runs alone. Results in index order.
+fn ensemble_block<F>(
+    range: std::ops::Range<usize>,
+    width: Width,
+    series: Option<&SeriesSpec>,
+    case: &F,
+) -> Vec<CaseResult>
+where
+    F: Fn(usize) -> Result<Case, ModelError> + Sync,
+{
+    let first = range.start;
+    let results = std::cell::RefCell::new(vec![CaseResult::default(); range.len()]);
+    let mut queue = range;
+    let mut next = || {
+        for i in queue.by_ref() {
+            let started = catch_unwind(AssertUnwindSafe(|| {
+                let case = case(i)?;
+                if case.observer.is_some() {
+                    return Ok(None);
+                }
+                let (p, o, f) = (&case.params, &case.options, &case.formation);
+                Ok(Some(start_summary(p, o, f, Drive::Options)?))
+            }));
+            let outcome = match started {
+                Ok(Ok(Some(Ok(sim)))) => {
+                    let kept = no_series(series);
+                    return Some((sim, InLane { index: i, kept }));
+                }
+                Ok(Ok(None)) => {
+                    results.borrow_mut()[i - first] = run_built(|| case(i), series);
+                    continue;
+                }
+                Ok(Ok(Some(Err(failed)))) => Ok(Ok(failed)),
+                Ok(Err(e)) => Ok(Err(e)),
+                Err(payload) => Err(panic_message(payload)),
+            };
+            results.borrow_mut()[i - first] = case_result(outcome, no_series(series));
+        }
+        None
+    };
+    let mut on_sample =
+        |lane: &mut InLane, i: usize, x: &Sample| keep_sample(series, &mut lane.kept, i, x);
+    let mut done = |lane: InLane, ended: Ended| {
+        let result = match ended {
+            Ended::Finished(run) => case_result(Ok(Ok(*run)), lane.kept),
+            Ended::Panicked(message) => case_result(Err(message), lane.kept),
+            Ended::Redo => run_built(|| case(lane.index), series),
+        };
+        results.borrow_mut()[lane.index - first] = result;
+    };
+    ensemble::run(width, &mut next, &mut on_sample, &mut done);
+    results.into_inner()
 }
 
 /// Runs `cases` in parallel on `threads` threads (0: rayon's default); results in input
@@ -324,9 +440,40 @@ pub fn run_batch_series<F>(
 where
     F: Fn(usize) -> Result<Case, ModelError> + Sync,
 {
-    if threads == 1 || n <= 1 {
+    run_batch_engine(n, threads, series, Engine::default(), case)
+}
+
+/// [`run_batch_series`] on the engine `engine` (see [`Engine`]).
+pub fn run_batch_engine<F>(
+    n: usize,
+    threads: usize,
+    series: Option<&SeriesSpec>,
+    engine: Engine,
+    case: F,
+) -> Result<Vec<CaseResult>, BatchError>
+where
+    F: Fn(usize) -> Result<Case, ModelError> + Sync,
+{
+    let lanes = match engine {
+        Engine::Scalar => None,
+        Engine::Ensemble(width) => Some(width),
+    };
+    // Blocks of cases share lanes; a few blocks per thread balance the load.
+    let block = match lanes {
+        None => 1,
+        Some(w) => (n / (4 * threads.max(2))).clamp(4 * w.lanes(), 256),
+    };
+    let run_block = |b: usize| -> Vec<CaseResult> {
+        let range = b * block..((b + 1) * block).min(n);
+        match lanes {
+            None => range.map(|i| run_built(|| case(i), series)).collect(),
+            Some(width) => ensemble_block(range, width, series, &case),
+        }
+    };
+    let blocks = n.div_ceil(block);
+    if threads == 1 || blocks <= 1 {
         // Nothing to share out: run on the calling thread, without the cost of a pool.
-        return Ok((0..n).map(|i| run_built(|| case(i), series)).collect());
+        return Ok((0..blocks).flat_map(run_block).collect());
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -336,10 +483,10 @@ where
             message: e.to_string(),
         })?;
     Ok(pool.install(|| {
-        (0..n)
+        (0..blocks)
             .into_par_iter()
             .with_min_len(1)
-            .map(|i| run_built(|| case(i), series))
+            .flat_map_iter(run_block)
             .collect()
     }))
 }
@@ -569,6 +716,7 @@ impl CaseFormations {
 /// `invalid_config` naming the key and its range. `lqr_observer` runs with `observer` (designed
 /// on the base parameters; each case's own Eq. 21 gains act on its estimate), which it needs.
 /// With `cancel` set, the cases still running stop at their next step (`interrupted`).
+#[allow(clippy::too_many_arguments)]
 pub fn run_overrides(
     base: &RunConfig,
     overrides: &Overrides,
@@ -577,8 +725,9 @@ pub fn run_overrides(
     series: Option<&SeriesSpec>,
     observer: Option<&ObserverController>,
     cancel: Option<Cancel>,
+    engine: Engine,
 ) -> Result<Vec<CaseResult>, BatchError> {
-    run_batch_series(overrides.n_cases(), threads, series, |i| {
+    run_batch_engine(overrides.n_cases(), threads, series, engine, |i| {
         let cfg = overrides.case(base, i)?;
         let observer = match (cfg.observer_gains(), observer) {
             (None, _) => None,

@@ -1,7 +1,8 @@
 //! The batch engine: results independent of the thread count (bitwise), per-case failures
-//! recorded without affecting the other cases, and the same summaries as single runs.
+//! recorded without affecting the other cases, and (scalar engine) the same summaries as single
+//! runs; the ensemble engine's agreement with it is tests/ensemble.rs.
 
-use drillcore::batch::{run_batch, run_batch_with, Case, CaseFailure};
+use drillcore::batch::{run_batch, run_batch_engine, run_batch_with, Case, CaseFailure, Engine};
 use drillcore::model::{simulate, Controller, Formation, Layer, ModelError, ModelOptions, Params};
 
 fn cases() -> Vec<Case> {
@@ -54,8 +55,12 @@ fn results_do_not_depend_on_the_thread_count() {
     assert_eq!(format!("{one:?}"), format!("{two:?}"));
     assert!(one.iter().all(|r| r.ok()));
     assert_eq!(one[4].run.final_layer, 1);
-    // The same summaries as full single runs, in input order.
-    for (case, r) in cases.iter().zip(&one).take(4) {
+    // The same summaries as full single runs, in input order (on the scalar engine, whose
+    // arithmetic is theirs).
+    let scalar = run_batch_engine(cases.len(), 2, None, Engine::Scalar, |i| {
+        Ok(cases[i].clone())
+    });
+    for (case, r) in cases.iter().zip(&scalar.unwrap()).take(4) {
         let sim = simulate(&case.params, &case.options).unwrap();
         assert_eq!(sim.summary, r.run.summary);
         assert_eq!(sim.stats, r.run.stats);
@@ -137,9 +142,13 @@ fn decimated_series_are_the_full_run_samples() {
     };
     let got = run_batch_series(cases.len(), 2, Some(&spec), |i| Ok(cases[i].clone())).unwrap();
     let plain = run_batch(&cases, 1).unwrap();
-    for (case, (r, q)) in cases.iter().zip(got.iter().zip(&plain)).take(4) {
-        // The series does not change the summary.
+    // The series does not change the summary (the default engine).
+    for (r, q) in got.iter().zip(&plain) {
         assert_eq!(r.run, q.run);
+    }
+    let case = |i: usize| Ok(cases[i].clone());
+    let got = run_batch_engine(cases.len(), 2, Some(&spec), Engine::Scalar, case).unwrap();
+    for (case, r) in cases.iter().zip(&got).take(4) {
         let sim = simulate(&case.params, &case.options).unwrap();
         let (states, signals) = (sim.states(), sim.signals());
         let every: Vec<usize> = (0..sim.t.len()).step_by(10).collect();

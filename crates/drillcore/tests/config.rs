@@ -1,7 +1,7 @@
 //! The run configuration: TOML files, the schema's checks, and per-case overrides that get the
 //! message a single run gets.
 
-use drillcore::batch::{run_overrides, CaseFormations, Overrides};
+use drillcore::batch::{run_overrides, CaseFormations, Engine, Overrides};
 use drillcore::config::{ControllerKind, RunConfig, Value, FIELDS};
 use drillcore::model::{simulate, ModelOptions, Params};
 
@@ -86,13 +86,14 @@ fn an_override_gets_the_message_of_a_single_run() {
             None,
             None,
             None,
+            Engine::Scalar,
         )
         .unwrap();
         assert!(got[0].ok());
         let failure = got[1].failure.as_ref().unwrap();
         assert_eq!(failure.kind(), "invalid_config");
         assert_eq!(failure.to_string(), want.message);
-        // The good case is the single run with that value.
+        // The good case is the single run with that value (the scalar engine's arithmetic).
         let sim = simulate(&base.params, &base.model_options()).unwrap();
         assert_eq!(got[0].run.summary, sim.summary);
     }

@@ -113,7 +113,7 @@ fn each_sample_uses_the_layer_it_was_drilled_in() {
     let (mut before, mut after) = (0, 0);
     for (i, &t) in sim.t.iter().enumerate() {
         let (x, phi) = (states[i][9], states[i][4]);
-        let pen = x - bit::surface(&p, phi);
+        let pen = x - bit::surface(p.s_0, p.n_b, phi);
         if pen <= 0.0 || (t - 6.0).abs() < 0.1 {
             continue;
         }

@@ -1,6 +1,8 @@
 //! Bit/formation interaction, Eqs. 7–14: formation surface, WOB from the contact stiffness,
 //! TOB from friction and cutting.
 
+use crate::integrate::lane::Lane;
+
 use super::params::{Derived, Params};
 
 /// How the TOB of Eq. 11 is read (docs/model.md): the length, the friction arm, that multiplies
@@ -35,39 +37,43 @@ impl TobModel {
 }
 
 /// Formation surface elevation s = s_0 sin(n_b φ), Eq. 10, m.
-#[inline]
-pub fn surface(p: &Params, phi: f64) -> f64 {
-    p.s_0 * libm::sin(p.n_b * phi)
+#[inline(always)]
+pub fn surface<L: Lane>(s_0: L, n_b: L, phi: L) -> L {
+    s_0 * (n_b * phi).map(libm::sin)
 }
 
 /// WOB of Eq. 9: k_c (x − s) when x ≥ s, else 0 (bit off bottom), N.
-#[inline]
-pub fn wob(p: &Params, x: f64, s: f64) -> f64 {
+#[inline(always)]
+pub fn wob<L: Lane>(k_c: L, x: L, s: L) -> L {
     let pen = x - s;
-    if pen >= 0.0 {
-        p.k_c * pen
-    } else {
-        0.0
-    }
+    L::select(pen.ge(L::splat(0.0)), k_c * pen, L::splat(0.0))
 }
 
 /// Speed factor f(φ̇) = tanh φ̇ + α_1 φ̇ / (1 + α_2 φ̇²), Eq. 14 (φ̇ in rad/s).
-#[inline]
-pub fn speed_factor(p: &Params, phi_dot: f64) -> f64 {
-    tanh(phi_dot) + p.alpha_1 * phi_dot / (1.0 + p.alpha_2 * phi_dot * phi_dot)
+#[inline(always)]
+pub fn speed_factor<L: Lane>(alpha_1: L, alpha_2: L, phi_dot: L) -> L {
+    tanh(phi_dot) + alpha_1 * phi_dot / (L::splat(1.0) + alpha_2 * phi_dot * phi_dot)
 }
 
 /// tanh x, for |x| ≥ 1 as 1 − 2/(e^{2|x|} + 1) with the sign of x (one `exp`; libm's `tanh`
 /// costs an `expm1` and is, at the drilling speeds of Table 1, a fifth of a run), else libm's
-/// `tanh`. Within 2 ulp of libm's `tanh` everywhere (no cancellation for |x| ≥ 1, where the
-/// result is ≥ 0.76); ±1 beyond |x| ≈ 19, NaN for NaN.
-#[inline]
-pub fn tanh(x: f64) -> f64 {
+/// `tanh`. At `f64` within 2 ulp of libm's `tanh` everywhere (no cancellation for |x| ≥ 1,
+/// where the result is ≥ 0.76); ±1 beyond |x| ≈ 19, NaN for NaN. In lanes the exp is the
+/// vector one ([`Lane::exp`]).
+#[inline(always)]
+pub fn tanh<L: Lane>(x: L) -> L {
+    let one = L::splat(1.0);
     let a = x.abs();
-    if a >= 1.0 {
-        (1.0 - 2.0 / ((2.0 * a).exp() + 1.0)).copysign(x)
+    let big = a.ge(one);
+    let t = if L::any(big) {
+        (one - L::splat(2.0) / ((L::splat(2.0) * a).exp() + one)).copysign(x)
     } else {
-        x.tanh()
+        x
+    };
+    if L::all(big) {
+        t
+    } else {
+        x.select_else(big, t, f64::tanh)
     }
 }
 
@@ -82,7 +88,8 @@ pub fn friction_lever(p: &Params, d: &Derived, model: TobModel) -> f64 {
 /// TOB of Eq. 11, N m: T = F [lever · f(φ̇) + ζ sqrt(r_h δ_c)], lever per [`TobModel`].
 #[inline]
 pub fn tob(p: &Params, d: &Derived, model: TobModel, wob: f64, phi_dot: f64) -> f64 {
-    wob * (friction_lever(p, d, model) * speed_factor(p, phi_dot) + d.tob_cutting)
+    wob * (friction_lever(p, d, model) * speed_factor(p.alpha_1, p.alpha_2, phi_dot)
+        + d.tob_cutting)
 }
 
 #[cfg(test)]
@@ -133,8 +140,8 @@ mod tests {
     #[test]
     fn wob_is_zero_off_bottom() {
         let p = Params::table1();
-        assert_eq!(wob(&p, -1e-3, 0.0), 0.0);
-        assert_eq!(wob(&p, 4e-3, 0.0), p.k_c * 4e-3);
-        assert!(speed_factor(&p, -3.0) < 0.0);
+        assert_eq!(wob(p.k_c, -1e-3, 0.0), 0.0);
+        assert_eq!(wob(p.k_c, 4e-3, 0.0), p.k_c * 4e-3);
+        assert!(speed_factor(p.alpha_1, p.alpha_2, -3.0) < 0.0);
     }
 }

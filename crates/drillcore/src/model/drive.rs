@@ -19,6 +19,8 @@ use super::state::{idx, State};
 use super::Model;
 use nalgebra::SVector;
 
+use crate::integrate::lane::Lane;
+
 /// A continuous-time drive law: V_c at time `t` from the true internal state `y` (order of
 /// [`idx`]) and the setpoint `sp`. It is evaluated at every stage of every step, so it must be
 /// a pure function of its arguments.
@@ -154,13 +156,13 @@ impl Controller {
         match *self {
             Controller::OpenLoop => open,
             Controller::Voltage(v) => v,
-            Controller::StateFeedback { k } => {
-                open - k[0] * twist
-                    - k[1] * (phi_rt - sp.angle)
-                    - k[2] * (phi_rt_dot - omega_d)
-                    - k[3] * (phi_dot - omega_d)
-                    - k[4] * current
-            }
+            Controller::StateFeedback { k } => eq21(
+                &k,
+                open,
+                omega_d,
+                sp.angle,
+                [twist, phi_dot, phi_rt, phi_rt_dot, current],
+            ),
             Controller::Pi { kp, ki } => {
                 open - kp * (phi_rt_dot - omega_d) - ki * (phi_rt - sp.angle)
             }
@@ -190,6 +192,19 @@ impl Controller {
         }
         Ok(())
     }
+}
+
+/// Eq. 21 in any lane type: V_c = `open` − K_1(φ − φ_rt) − K_2(φ_rt − ∫ω_d) − K_3(φ̇_rt − ω_d)
+/// − K_4(φ̇ − ω_d) − K_5 I with `open` = K_m n ω_d, `angle` = ∫ω_d dt and
+/// `x` = [φ − φ_rt, φ̇, φ_rt, φ̇_rt, I].
+#[inline(always)]
+pub fn eq21<L: Lane>(k: &[L; 5], open: L, omega_d: L, angle: L, x: [L; 5]) -> L {
+    let [twist, phi_dot, phi_rt, phi_rt_dot, current] = x;
+    open - k[0] * twist
+        - k[1] * (phi_rt - angle)
+        - k[2] * (phi_rt_dot - omega_d)
+        - k[3] * (phi_dot - omega_d)
+        - k[4] * current
 }
 
 impl ContinuousLaw for Controller {

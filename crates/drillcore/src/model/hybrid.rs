@@ -133,7 +133,7 @@ impl Drillstring {
 
     /// Whether the bit is on bottom (x ≥ s(φ)) for the current layer.
     fn on_bottom(&self, y: &State) -> bool {
-        y[idx::AX] >= bit::surface(&self.model.params, y[idx::PHI])
+        y[idx::AX] >= bit::surface(self.model.params.s_0, self.model.params.n_b, y[idx::PHI])
     }
 
     /// The bit crosses a formation interface: switch the layer, and log the consequences
@@ -386,7 +386,7 @@ impl System<11> for Drillstring {
         let m = &self.model;
         let p = &m.params;
         g[EV_BIT] = if m.options.bit_contact {
-            y[idx::AX] - bit::surface(p, y[idx::PHI])
+            y[idx::AX] - bit::surface(p.s_0, p.n_b, y[idx::PHI])
         } else {
             1.0
         };
@@ -501,7 +501,7 @@ impl System<11> for Drillstring {
                 let on = if gdot != 0.0 {
                     gdot > 0.0
                 } else {
-                    y[idx::AX] >= bit::surface(p, phi)
+                    y[idx::AX] >= bit::surface(p.s_0, p.n_b, phi)
                 };
                 self.note(if on {
                     ModelEvent::TouchDown { t }

@@ -26,6 +26,7 @@
 pub mod bit;
 pub mod contact;
 pub mod drive;
+pub mod ensemble;
 pub mod formation;
 pub mod hybrid;
 pub mod log;
@@ -62,7 +63,8 @@ pub use observer::{
 pub use outputs::{output_times, Signals, Simulation};
 pub use params::{CriticalFrequencies, Derived, DragLength, Params};
 pub use rhs::{
-    accelerations, accelerations_into, collar_kinetic_energy, total_energy, Forces, Rates,
+    accelerations, accelerations_into, collar_kinetic_energy, free_flight_into, total_energy,
+    Coefficients, Forces, Rates, Switches,
 };
 pub use sensor::{Measurement, Sensor, SensorBank, Sensors};
 pub use setpoint::{Interpolation, Schedule, Setpoint, Setpoints};
@@ -431,6 +433,10 @@ pub struct Model {
     pub n_b_is_one: bool,
     /// Reciprocals of the inertias and of L_m, so the right-hand side multiplies.
     pub inv: Reciprocals,
+    /// The constants the right-hand side reads (from the fields above).
+    pub coef: Coefficients<f64>,
+    /// The switches of the right-hand side (from the options and n_b).
+    pub switches: Switches,
 }
 
 /// Reciprocals of the masses, inertias and inductance the right-hand side divides by.
@@ -470,7 +476,7 @@ impl Model {
         // The hook load balances the WOB the run starts with (docs/model.md, "Setpoint
         // schedules").
         let f_00 = options.setpoints.initial(&params).f_0;
-        let x0 = bit::surface(&params, options.initial.phi) + f_00 / params.k_c;
+        let x0 = bit::surface(params.s_0, params.n_b, options.initial.phi) + f_00 / params.k_c;
         let f_bar = derived.k_a * x0 + f_00;
         Ok(Self::with_derived(params, derived, options, f_bar))
     }
@@ -485,14 +491,22 @@ impl Model {
         f_bar: f64,
     ) -> Self {
         derived.c_h = Derived::hydrodynamic_damping(&params, options.drag_length);
+        let friction_lever = bit::friction_lever(&params, &derived, options.tob_model);
+        let inv = Reciprocals::new(&params, &derived);
         Self {
+            coef: Coefficients::of(&params, &derived, &inv, f_bar, friction_lever),
+            switches: Switches {
+                bit_contact: options.bit_contact,
+                n_b_is_one: params.n_b == 1.0,
+                elastic_moment: options.elastic_moment,
+            },
             params,
             derived,
             options,
             f_bar,
-            friction_lever: bit::friction_lever(&params, &derived, options.tob_model),
+            friction_lever,
             n_b_is_one: params.n_b == 1.0,
-            inv: Reciprocals::new(&params, &derived),
+            inv,
         }
     }
 
@@ -516,7 +530,7 @@ impl Model {
         y[state::idx::PHI_RT] = ic.phi + d.c_v * omega_d / d.k_t;
         y[state::idx::PHI_RT_DOT] = omega_d;
         y[state::idx::CURRENT] = (d.c_v + p.c_rt) * omega_d / d.n_k_m;
-        y[state::idx::AX] = bit::surface(p, ic.phi) + f_0 / p.k_c;
+        y[state::idx::AX] = bit::surface(p.s_0, p.n_b, ic.phi) + f_0 / p.k_c;
         y
     }
 }

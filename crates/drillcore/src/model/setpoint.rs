@@ -9,6 +9,7 @@
 
 use crate::input::text::g;
 use crate::input::ConfigError;
+use crate::integrate::lane::Lane;
 
 use super::params::Params;
 
@@ -206,6 +207,12 @@ pub struct Setpoint {
     pub df_0: f64,
 }
 
+/// Eq. 21's reference angle ∫ω_d dt = ω_d t + `offset` at a constant ω_d, in any lane type.
+#[inline(always)]
+pub fn constant_angle<L: Lane>(omega_d: L, t: L, offset: L) -> L {
+    omega_d * t + offset
+}
+
 impl Setpoints {
     /// Both constant (the paper).
     pub const CONSTANT: Setpoints = Setpoints {
@@ -226,7 +233,7 @@ impl Setpoints {
         if self.is_constant() {
             return Setpoint {
                 omega_d: p.omega_d,
-                angle: p.omega_d * t + self.angle_offset,
+                angle: constant_angle(p.omega_d, t, self.angle_offset),
                 df_0: 0.0,
             };
         }

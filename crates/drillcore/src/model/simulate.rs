@@ -106,14 +106,27 @@ pub fn run_summary(
     drive: Drive,
     on_sample: &mut dyn FnMut(usize, &Sample),
 ) -> Result<RunSummary, ModelError> {
-    match start(params, opts, formation, drive, Recording::Summary)? {
+    match start_summary(params, opts, formation, drive)? {
         Ok(mut sim) => {
             let _ = sim.advance_with(opts.t_end, on_sample);
             Ok(sim.finish_summary())
         }
-        Err((failure, f_bar)) => {
+        Err(failed) => Ok(failed),
+    }
+}
+
+/// A summary-only [`Simulator`] at t = 0, or the summary of a run that cannot start (see
+/// [`start`]); `Err` for an invalid configuration.
+pub(crate) fn start_summary(
+    params: &Params,
+    opts: &ModelOptions,
+    formation: &Formation,
+    drive: Drive,
+) -> Result<Result<Simulator, RunSummary>, ModelError> {
+    Ok(
+        start(params, opts, formation, drive, Recording::Summary)?.map_err(|(failure, f_bar)| {
             let acc = SummaryAccumulator::new(0);
-            Ok(RunSummary {
+            RunSummary {
                 summary: acc.finish(&EventCounts::default()),
                 stats: Stats::default(),
                 f_bar,
@@ -122,9 +135,9 @@ pub fn run_summary(
                 final_layer: 0,
                 t_reached: acc.t_last(),
                 failure: Some(failure),
-            })
-        }
-    }
+            }
+        }),
+    )
 }
 
 /// The model's derivative at (t, state) in public (polar) order, free flight (no wall force),

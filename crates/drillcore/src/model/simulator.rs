@@ -16,7 +16,7 @@
 
 use std::sync::Arc;
 
-use crate::integrate::{Cancel, Integrator, Stats, Termination};
+use crate::integrate::{Cancel, Integrator, Options, Stats, Termination};
 
 use super::drive::{ContinuousLaw, ControlError, CustomLaw, SampledController, SampledLaw};
 use super::formation::Formation;
@@ -25,7 +25,7 @@ use super::log::ModelEvent;
 use super::outputs::{output_times, Simulation};
 use super::sensor::{is_whole_samples, Measurement, SensorBank, Sensors, SIGNALS};
 use super::setpoint::{Interpolation, Schedule};
-use super::state::{to_internal, to_public};
+use super::state::{to_internal, to_public, State};
 use super::summary::{sample, RunSummary, Sample, Summary, SummaryAccumulator};
 use super::{Controller, ModelError, ModelOptions, Params};
 
@@ -148,6 +148,8 @@ pub struct Simulator {
     taken: usize,
     /// Whether the outputs include the law's voltage and bit-speed estimate (an observer).
     observed: bool,
+    /// The stop and the end of the output range of a segment left at a posted attempt.
+    segment: Option<(f64, usize)>,
 }
 
 /// Relative distance within which a sample instant and a schedule kink count as one stop.
@@ -208,6 +210,7 @@ impl Simulator {
             failure: None,
             taken: 0,
             observed: false,
+            segment: None,
         };
         if out.sampler.is_some() {
             out.take_sample()?;
@@ -402,6 +405,19 @@ impl Simulator {
         t: f64,
         on_sample: &mut dyn FnMut(usize, &Sample),
     ) -> Result<(), ModelError> {
+        let reached = self.advance_or_post(t, on_sample)?;
+        debug_assert!(reached, "only the ensemble engine evaluates stages outside");
+        Ok(())
+    }
+
+    /// [`Simulator::advance_with`] that, once the stages are evaluated outside
+    /// ([`Simulator::await_stages`]), returns `Ok(false)` when the next attempt is posted; the
+    /// same call again (after the attempt is fulfilled) goes on. `Ok(true)`: `t` is reached.
+    pub(crate) fn advance_or_post(
+        &mut self,
+        t: f64,
+        on_sample: &mut dyn FnMut(usize, &Sample),
+    ) -> Result<bool, ModelError> {
         if let Some(e) = &self.failure {
             return Err(e.clone());
         }
@@ -424,8 +440,10 @@ impl Simulator {
             if let Some(s) = &self.sampler {
                 stop = stop.min(s.next_time());
             }
-            if let Err(e) = self.integrate_to(stop, on_sample) {
-                return Err(self.fail(e));
+            match self.integrate_to(stop, on_sample) {
+                Ok(true) => {}
+                Ok(false) => return Ok(false),
+                Err(e) => return Err(self.fail(e)),
             }
             let mut changed = false;
             if kink.is_some_and(|k| k <= stop + eps) {
@@ -448,7 +466,29 @@ impl Simulator {
                 }
             }
         }
-        Ok(())
+        Ok(true)
+    }
+
+    /// From now on the stages of the integrator's attempts are evaluated outside, by the
+    /// ensemble engine (`crate::model::ensemble`), several cases side by side.
+    pub(crate) fn await_stages(&mut self) {
+        self.run.await_stages();
+    }
+
+    /// The posted attempt (time, step size, state, derivative), once stages are awaited.
+    pub(crate) fn posted(&self) -> Option<(f64, f64, &State, &State)> {
+        self.run.posted()
+    }
+
+    /// The integrator's options (tolerances).
+    pub(crate) fn integrator_options(&self) -> &Options<11> {
+        self.run.options()
+    }
+
+    /// The system and the integrator (the ensemble engine reads the posted attempt and the
+    /// right-hand side's inputs, and fulfils the attempt).
+    pub(crate) fn parts(&mut self) -> (&Drillstring, &mut Integrator<11>) {
+        (&self.sys, &mut self.run)
     }
 
     /// Ends the run: the outputs (empty unless [`Recording::Full`]), events, statistics,
@@ -489,14 +529,19 @@ impl Simulator {
         }
     }
 
-    /// One integration to `stop` with the outputs of the grid up to it.
+    /// One integration to `stop` with the outputs of the grid up to it; `Ok(false)` if it
+    /// stopped at a posted attempt (the ensemble engine).
     fn integrate_to(
         &mut self,
         stop: f64,
         on_sample: &mut dyn FnMut(usize, &Sample),
-    ) -> Result<(), ModelError> {
+    ) -> Result<bool, ModelError> {
         let first = self.next_out;
-        let end = first + self.times[first..].partition_point(|&x| x <= stop);
+        // Going on after a posted attempt, the segment and its last output are the same.
+        let end = match self.segment {
+            Some((t, end)) if t == stop => end,
+            _ => first + self.times[first..].partition_point(|&x| x <= stop),
+        };
         let full = self.recording == Recording::Full;
         // A sampled law's estimate is constant between the samples, which are stops.
         let estimate = self.observed.then(|| {
@@ -505,7 +550,7 @@ impl Simulator {
         });
         let (sim, acc) = (&mut self.sim, &mut self.acc);
         let mut index = first;
-        let result = self.run.advance_to(
+        let result = self.run.advance_or_post(
             &mut self.sys,
             stop,
             &self.times[first..end],
@@ -524,10 +569,12 @@ impl Simulator {
             },
         );
         self.next_out = index;
+        self.segment = matches!(result, Ok(None)).then_some((stop, end));
         match result? {
-            Termination::Completed => Ok(()),
+            None => Ok(false),
+            Some(Termination::Completed) => Ok(true),
             // The drillstring's jumps never stop the integration.
-            Termination::Stopped { t, .. } => Err(ModelError::InvalidState(format!(
+            Some(Termination::Stopped { t, .. }) => Err(ModelError::InvalidState(format!(
                 "the integration stopped at t = {t} s"
             ))),
         }
