@@ -55,8 +55,10 @@ def test_columns_match_single_runs_and_do_not_depend_on_threads(base):
     omega = np.array([9.0, 10.5, 11.6, 13.0])
     mu = np.array([0.25, 0.3, 0.35, 0.3])
     ov = {"params.omega_d": omega, "params.mu": mu}
-    one = core.simulate_batch(base, ov, threads=1)
-    two = core.simulate_batch(base, ov, threads=2)
+    # The scalar engine has the arithmetic of a single run (the ensemble's agreement with it is
+    # tests/test_ensemble.py).
+    one = core.simulate_batch(base, ov, threads=1, engine="scalar")
+    two = core.simulate_batch(base, ov, threads=2, engine="scalar")
     for name in FLOAT_COLUMNS:
         assert one[name].dtype == np.float64 and one[name].shape == (4,), name
     for name in INT_COLUMNS:
@@ -108,6 +110,7 @@ def test_per_case_layered_formation(base):
         {"params.mu": np.full(n, 0.3)},
         threads=2,
         formation={"thickness": thickness, "k_c": k_c},
+        engine="scalar",
     )
     assert got["ok"].all()
     # Rows 0 and 1 reach the soft layer; row 2 (all NaN) is homogeneous.
@@ -127,6 +130,7 @@ def test_per_case_layered_formation(base):
         base,
         {"params.mu": np.full(n, 0.3)},
         formation={"thickness": np.array([2.0 * rop, math.inf]), "k_c": np.array([np.nan, 2.5e6])},
+        engine="scalar",
     )
     assert same["final_layer"].tolist() == [1, 1, 1]
     assert same["peak_bit_speed"][1] == got["peak_bit_speed"][1]
@@ -168,7 +172,11 @@ def test_api_misuse_raises(base):
 def test_decimated_series(base):
     ov = {"params.omega_d": np.array([10.0, 11.6]), "params.k_c": np.array([2.5e7, -1.0])}
     got = core.simulate_batch(
-        base, ov, threads=2, series={"signals": ["bit_speed", "x", "wob"], "every": 100}
+        base,
+        ov,
+        threads=2,
+        series={"signals": ["bit_speed", "x", "wob"], "every": 100},
+        engine="scalar",
     )
     dt = base["run.dt"]
     t = got["series.t"]

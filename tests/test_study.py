@@ -114,6 +114,15 @@ def test_distribution_errors_name_the_key():
         RandomLayers(n_layers=2, thickness=Normal(mean=0.1, std=0.01))
 
 
+def test_the_engine_is_checked_and_recorded():
+    with pytest.raises(ConfigError, match="engine = 'gpu': allowed are 'ensemble' or 'scalar'"):
+        Study(base=short(), n_cases=2, seed=0, engine="gpu")
+    scalar = Study(base=short(), n_cases=2, seed=0, engine="scalar")
+    assert Study.from_dict(scalar.to_dict()).engine == "scalar"
+    # Another engine gives other bits: it is another study (resuming is refused).
+    assert scalar.fingerprint() != Study(base=short(), n_cases=2, seed=0).fingerprint()
+
+
 def test_random_layers_draws():
     layers = RandomLayers(
         n_layers=3,
@@ -173,14 +182,18 @@ def test_results_match_single_runs_and_one_thread_equals_two(tmp_path):
     # Other chunking, same cases.
     run_study(dataclasses.replace(study, chunk_size=40), tmp_path / "c40", progress=False)
     pd.testing.assert_frame_equal(one, load_study(tmp_path / "c40"), check_exact=True)
-    # A row is exactly the standalone simulation of its inputs.
-    row = one.iloc[13]
+    # On the scalar engine a row is exactly the standalone simulation of its inputs; the
+    # default (ensemble) engine agrees with it to round-off.
+    run_study(dataclasses.replace(study, engine="scalar"), tmp_path / "s", progress=False)
+    scalar = load_study(tmp_path / "s")
+    row = scalar.iloc[13]
     core = study.base.to_core_dict()
     for key in ("params.k_c", "params.mu", "params.zeta"):
         core[key] = float(row[key])
     summary = _drillcore.simulate(core)["summary"]
     for name in SUMMARY_METRICS:
         assert row[name] == summary[name], name
+        np.testing.assert_allclose(one[name], scalar[name], rtol=1e-4, atol=1e-12, err_msg=name)
 
 
 def test_dask_local_cluster_gives_identical_parquet(tmp_path):
@@ -361,7 +374,7 @@ def test_random_layered_formation_runs_through_the_engine(tmp_path):
         thickness=Uniform(low=0.002, high=0.006),
         properties={"k_c": LogNormal(median=2.5e7, sigma=0.5)},
     )
-    study = Study(base=short(), n_cases=8, seed=4, chunk_size=4, layers=layers)
+    study = Study(base=short(), n_cases=8, seed=4, chunk_size=4, layers=layers, engine="scalar")
     run_study(study, tmp_path, progress=False)
     df = load_study(tmp_path)
     assert df["ok"].all() and (df["final_layer"] == 2).all()
@@ -387,6 +400,7 @@ def test_decimated_series_are_kept_per_case(tmp_path):
     study = dataclasses.replace(
         formation_study(n_cases=6, chunk_size=4),
         series={"signals": ["bit_speed", "wob"], "every": 10},
+        engine="scalar",  # rows equal to single runs bit for bit
     )
     run_study(study, tmp_path, progress=False)
     t, bit = load_series(tmp_path, "bit_speed")

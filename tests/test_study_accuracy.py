@@ -84,7 +84,7 @@ def test_the_default_is_the_study_default_not_the_single_run_default():
 
 
 def test_the_rtol_reaches_every_case_and_is_recorded(tmp_path):
-    loose, tight = small(rtol=1e-4), small(rtol=1e-8)
+    loose, tight = small(rtol=1e-4, engine="scalar"), small(rtol=1e-8, engine="scalar")
     run_study(loose, tmp_path / "loose", progress=False)
     run_study(tight, tmp_path / "tight", progress=False)
     a, b = load_study(tmp_path / "loose"), load_study(tmp_path / "tight")

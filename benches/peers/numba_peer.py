@@ -73,8 +73,9 @@ EPS = 2.220446049250313e-16
 MAX_ROOT_ITER = 200
 INSIDE = mn.INSIDE  # restart this far (relative) inside the wall
 
-#: Compiled with IEEE semantics for division (no Python ZeroDivisionError checks).
-jit = njit(cache=True, error_model="numpy")
+#: Compiled with IEEE semantics for division (no Python ZeroDivisionError checks); the GIL is
+#: released inside, so a thread pool runs cases in parallel (benches/bench_ensemble.py).
+jit = njit(cache=True, error_model="numpy", nogil=True)
 
 
 def params_array(m: mn.Model) -> np.ndarray:

@@ -145,6 +145,7 @@ def simulate_batch(
     formation: dict[str, npt.ArrayLike] | None = None,
     series: dict[str, Any] | None = None,
     observer: dict[str, npt.ArrayLike] | None = None,
+    engine: str = "auto",
 ) -> dict[str, Any]:
     """Run many summary-only cases in parallel (rayon, GIL released). ``observer``: the
     matrices of ``Config.observer_arrays()`` of the base, required for ``lqr_observer``.
@@ -165,6 +166,13 @@ def simulate_batch(
     threads : int
         Worker threads (a thread pool built for this call). 0: rayon's default (available
         parallelism, or ``RAYON_NUM_THREADS``). Results do not depend on it (bitwise).
+    engine : str
+        ``"auto"`` (the ensemble at the widest width the CPU runs), ``"scalar"`` (one case at a
+        time per thread), ``"lanes4"`` or ``"lanes8"`` (4 or 8 cases side by side in SIMD
+        lanes). A case's result depends only on the case and on scalar vs ensemble (not on the
+        width, the threads, the chunks or the other cases); the two agree to round-off (the
+        ensemble's vector sin/cos/exp). docs/performance.md has the speeds and the differences.
+        Another name raises ``ValueError``.
     formation : None or dict of arrays
         Per-case layered formation; None: the base dict's (homogeneous unless it has
         ``formation.*`` keys).

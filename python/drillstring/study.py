@@ -214,6 +214,13 @@ class Study:
         Relative tolerance of every case, in the range of ``solver.rtol``; default
         :data:`STUDY_RTOL`. It replaces ``base.solver.rtol`` (``study.base`` holds the value
         used); a sweep or distribution of ``solver.rtol`` still sets it per case.
+    engine : str
+        ``"ensemble"`` (default: several cases side by side in SIMD lanes per thread) or
+        ``"scalar"`` (one case at a time, the arithmetic of a single run, so a row equals
+        :func:`drillstring.simulate` of its configuration bit for bit). A case's row depends
+        only on its inputs and the engine; the two engines agree to round-off
+        (docs/performance.md, "Cases in SIMD lanes"). Part of the fingerprint: a study is
+        resumed on the engine it started with.
     """
 
     base: Config
@@ -225,6 +232,7 @@ class Study:
     sweep: Mapping[str, Sequence[float]] = field(default_factory=dict)
     series: Mapping[str, Any] | None = None
     rtol: float = STUDY_RTOL
+    engine: str = "ensemble"
 
     def __post_init__(self) -> None:
         if not isinstance(self.base, Config):
@@ -233,6 +241,11 @@ class Study:
             )
         rtol = check_rtol("study.rtol", self.rtol)
         object.__setattr__(self, "rtol", rtol)
+        if self.engine not in ENGINES:
+            raise ConfigError(
+                f"study.engine = {self.engine!r}: allowed are 'ensemble' or 'scalar'",
+                field="study.engine",
+            )
         if self.base.solver.rtol != rtol:
             solver = dataclasses.replace(self.base.solver, rtol=rtol)
             object.__setattr__(self, "base", dataclasses.replace(self.base, solver=solver))
@@ -394,6 +407,7 @@ class Study:
                 "seed": self.seed,
                 "chunk_size": self.chunk_size,
                 "rtol": self.rtol,
+                "engine": self.engine,
             },
             "base": self.base.to_dict(),
         }
@@ -420,7 +434,9 @@ class Study:
         else :data:`STUDY_RTOL` (the module docstring, "Accuracy")."""
         _reject(data, ("study", "base", "distributions", "layers", "sweep", "series"), "")
         head = data.get("study", {})
-        _reject(head, ("n_cases", "cases_per_point", "seed", "chunk_size", "rtol"), "study")
+        _reject(
+            head, ("n_cases", "cases_per_point", "seed", "chunk_size", "rtol", "engine"), "study"
+        )
         sweep = data.get("sweep", {})
         distributions = data.get("distributions", {})
         for name, table in (("sweep", sweep), ("distributions", distributions)):
@@ -446,6 +462,7 @@ class Study:
         return cls(
             base=base,
             rtol=study_rtol(head.get("rtol"), data.get("base", {})),
+            engine=head.get("engine", "ensemble"),
             n_cases=n_cases,
             seed=head["seed"],
             chunk_size=head.get("chunk_size", 1000),
@@ -661,10 +678,12 @@ def _run_engine(
     threads: int,
     series: Mapping[str, Any] | None = None,
     observer: Mapping[str, np.ndarray] | None = None,
+    engine: str = "ensemble",
 ) -> dict[str, Any]:
     """One batch call: ``_drillcore.simulate_batch`` (rayon, GIL released; see
-    ``_drillcore.pyi``). ``observer``: the matrices of ``lqr_observer``, designed on the base
-    parameters (``Config.observer_arrays()``); each case's gains act on its estimate."""
+    ``_drillcore.pyi``) on ``engine`` (:attr:`Study.engine`). ``observer``: the matrices of
+    ``lqr_observer``, designed on the base parameters (``Config.observer_arrays()``); each
+    case's gains act on its estimate."""
     from . import _drillcore
 
     extra: dict[str, Any] = {}
@@ -673,9 +692,17 @@ def _run_engine(
     if observer:
         extra["observer"] = dict(observer)
     return _drillcore.simulate_batch(
-        dict(base), dict(overrides), threads, formation=formation, **extra
+        dict(base),
+        dict(overrides),
+        threads,
+        formation=formation,
+        engine="auto" if engine == "ensemble" else "scalar",
+        **extra,
     )
 
+
+#: The batch engines a study can run on (:attr:`Study.engine`).
+ENGINES = ("ensemble", "scalar")
 
 #: The per-case key of the sensor noise's seed (drawn when the base has noisy sensors).
 SENSOR_SEED = "sensors.seed"
@@ -734,6 +761,7 @@ def run_chunk(spec: Mapping[str, Any], chunk: int, threads: int = 0) -> pa.Table
         threads,
         study.series,
         study.base.observer_arrays(),
+        study.engine,
     )
     return _to_table(study, inputs, outputs)
 

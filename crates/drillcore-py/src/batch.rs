@@ -3,13 +3,14 @@
 //! validation and the formation rules are the core's.
 
 use drillcore::batch::{
-    run_overrides, series_times, CaseFailure, CaseFormations, CaseResult, Overrides, SeriesSpec,
+    run_overrides, series_times, CaseFailure, CaseFormations, CaseResult, Engine, Overrides,
+    SeriesSpec,
 };
 use drillcore::config::ConfigError;
 use drillcore::model::formation::{LayerTemplate, LAYER_FIELDS};
 use drillcore::model::ModelError;
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
-use pyo3::exceptions::PyRuntimeError;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -130,7 +131,8 @@ fn formation_arg(arg: &Bound<'_, PyAny>) -> PyResult<(CaseFormations, Option<usi
 /// optional per-case layered `formation`; `observer` (`Config.observer_arrays()` of the base)
 /// for `lqr_observer`. Returns columnar arrays (see `_drillcore.pyi`).
 #[pyfunction]
-#[pyo3(signature = (base, overrides, threads = 0, formation = None, series = None, observer = None))]
+#[pyo3(signature = (base, overrides, threads = 0, formation = None, series = None, observer = None, engine = "auto"))]
+#[allow(clippy::too_many_arguments)]
 pub fn simulate_batch<'py>(
     py: Python<'py>,
     base: &Bound<'py, PyDict>,
@@ -139,7 +141,14 @@ pub fn simulate_batch<'py>(
     formation: Option<&Bound<'py, PyAny>>,
     series: Option<&Bound<'py, PyDict>>,
     observer: Option<&Bound<'py, PyDict>>,
+    engine: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let engine = Engine::from_name(engine).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "engine = {engine:?}: allowed are {}",
+            Engine::NAMES
+        ))
+    })?;
     let cfg = run_config(base)?;
     let observer = match (observer.filter(|o| !o.is_empty()), cfg.observer_gains()) {
         (Some(obs), Some(k)) => Some(crate::observer::observer_config(obs, k)?),
@@ -197,6 +206,7 @@ pub fn simulate_batch<'py>(
             spec.as_ref(),
             observer.as_ref(),
             cancel,
+            engine,
         )
     })?
     .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;

@@ -1,0 +1,76 @@
+"""The batch engines through the wheel: the ensemble (cases side by side in SIMD lanes) gives a
+case the same bits whatever the thread count, the chunking, the order of the cases or the lane
+width, and agrees with the scalar engine to round-off; a bad engine name is a ValueError naming
+the choices."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from drillstring import _drillcore
+from drillstring.study import load_study_spec
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def _study_inputs(n: int):
+    study = load_study_spec(EXAMPLES / "study_formation.toml")
+    core = study.base.to_core_dict()
+    core["run.t_end"] = 3.0
+    inputs = study.inputs(range(n))
+    over = {k: np.asarray(v, float) for k, v in inputs.items() if k.startswith("params.")}
+    # A few cases that cannot run (invalid k_c) keep their place.
+    over["params.k_c"][[5, 17]] = -1.0
+    return core, over
+
+
+def _columns(out: dict) -> dict:
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+def _assert_same(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for k in a:
+        if a[k].dtype.kind == "f":
+            assert np.array_equal(a[k], b[k], equal_nan=True), k
+        else:
+            assert np.array_equal(a[k], b[k]), k
+
+
+def test_a_case_does_not_depend_on_threads_chunks_order_or_width():
+    n = 120
+    core, over = _study_inputs(n)
+    run = lambda o, threads, engine: _columns(  # noqa: E731
+        _drillcore.simulate_batch(core, o, threads, engine=engine))
+    ref = run(over, 1, "lanes4")
+    assert ref["ok"].sum() == n - 2 and not ref["ok"][5] and not ref["ok"][17]
+    for engine in ("auto", "lanes4", "lanes8"):
+        _assert_same(ref, run(over, 2, engine))
+    parts = [run({k: v[s:s + 37] for k, v in over.items()}, 2, "auto") for s in range(0, n, 37)]
+    _assert_same(ref, {k: np.concatenate([p[k] for p in parts]) for k in ref})
+    perm = np.random.default_rng(3).permutation(n)
+    shuffled = run({k: v[perm] for k, v in over.items()}, 1, "lanes8")
+    back = np.argsort(perm)
+    _assert_same(ref, {k: v[back] for k, v in shuffled.items()})
+
+
+def test_the_ensemble_agrees_with_the_scalar_engine():
+    n = 120
+    core, over = _study_inputs(n)
+    lanes = _columns(_drillcore.simulate_batch(core, over, 2, engine="auto"))
+    scalar = _columns(_drillcore.simulate_batch(core, over, 2, engine="scalar"))
+    assert np.array_equal(lanes["ok"], scalar["ok"])
+    assert np.array_equal(lanes["failure_kind"], scalar["failure_kind"])
+    ok = scalar["ok"].astype(bool)
+    for key in ("mean_bit_speed_last_half", "rms_top_torque", "peak_lateral"):
+        rel = np.abs(lanes[key][ok] - scalar[key][ok]) / np.abs(scalar[key][ok])
+        assert rel.max() < 1e-4, key  # round-off, grown by the dynamics
+        assert np.median(rel) < 1e-10, key
+
+
+def test_an_unknown_engine_is_a_value_error():
+    core, over = _study_inputs(20)
+    with pytest.raises(ValueError, match="engine = \"gpu\": allowed are 'auto', 'scalar'"):
+        _drillcore.simulate_batch(core, over, 1, engine="gpu")
