@@ -3,6 +3,8 @@
 
 use nalgebra::SVector;
 
+use super::lane::Lane;
+
 /// Safety factor on the optimal step.
 pub const SAFETY: f64 = 0.9;
 /// Smallest allowed ratio `h_new / h` (Hairer's `FAC1`).
@@ -44,18 +46,39 @@ impl PiController {
     /// New step size after an accepted step with scaled error `err ≤ 1`.
     pub fn accept(&mut self, h: f64, err: f64) -> f64 {
         let ln_err = err.ln();
-        let fac11 = (EXPO1 * ln_err).exp();
+        self.accept_with(h, expo1_power(ln_err), beta_power(ln_err))
+    }
+
+    /// [`PiController::accept`] given `err^EXPO1` and `max(err, MIN_ERR_OLD)^BETA`
+    /// ([`expo1_power`], [`beta_power`]; the ensemble computes them in lanes).
+    pub fn accept_with(&mut self, h: f64, fac11: f64, err_beta: f64) -> f64 {
         let fac = fac11 / self.err_old_beta;
         let fac = (fac / SAFETY).clamp(1.0 / MAX_FACTOR, 1.0 / MIN_FACTOR);
-        self.err_old_beta = (BETA * ln_err.max(MIN_ERR_OLD.ln())).exp();
+        self.err_old_beta = err_beta;
         h / fac
     }
 
     /// New step size after a rejected step with scaled error `err > 1`.
     pub fn reject(&self, h: f64, err: f64) -> f64 {
-        let fac11 = (EXPO1 * err.ln()).exp();
+        self.reject_with(h, expo1_power(err.ln()))
+    }
+
+    /// [`PiController::reject`] given `err^EXPO1`.
+    pub fn reject_with(&self, h: f64, fac11: f64) -> f64 {
         h / (fac11 / SAFETY).min(1.0 / MIN_FACTOR)
     }
+}
+
+/// `err^EXPO1` from `ln err`, in any lane type.
+#[inline(always)]
+pub fn expo1_power<L: Lane>(ln_err: L) -> L {
+    (L::splat(EXPO1) * ln_err).exp()
+}
+
+/// `max(err, MIN_ERR_OLD)^BETA` from `ln err`, in any lane type.
+#[inline(always)]
+pub fn beta_power<L: Lane>(ln_err: L) -> L {
+    (L::splat(BETA) * ln_err.max(L::splat(MIN_ERR_OLD.ln()))).exp()
 }
 
 /// Hairer's initial step guess for a method of order `order` (one extra `f` evaluation,

@@ -228,15 +228,21 @@ impl<const N: usize> Dopri5<N> {
             if last {
                 h = t_end - self.t;
             }
+            let mut powers = None;
             let err = match self.source {
                 Source::Own => self.attempt(sys, h, opts),
                 Source::Await { .. } => {
                     self.source = Source::Await { h: Some(h) };
                     return Ok(false);
                 }
-                Source::Ready { h: posted, err } => {
+                Source::Ready {
+                    h: posted,
+                    err,
+                    powers: p,
+                } => {
                     debug_assert_eq!(posted.to_bits(), h.to_bits(), "the posted step changed");
                     self.source = Source::Await { h: None };
+                    powers = p;
                     err
                 }
             };
@@ -251,7 +257,10 @@ impl<const N: usize> Dopri5<N> {
                 continue;
             }
             if err <= 1.0 {
-                let mut h_new = self.controller.accept(h, err);
+                let mut h_new = match powers {
+                    Some((fac11, err_beta)) => self.controller.accept_with(h, fac11, err_beta),
+                    None => self.controller.accept(h, err),
+                };
                 self.stats.n_accepted += 1;
                 if opts.stiffness_check > 0
                     && (self.stats.n_accepted.is_multiple_of(opts.stiffness_check)
@@ -275,7 +284,10 @@ impl<const N: usize> Dopri5<N> {
                 self.h = h_new;
                 return Ok(true);
             }
-            self.h = self.controller.reject(h, err);
+            self.h = match powers {
+                Some((fac11, _)) => self.controller.reject_with(h, fac11),
+                None => self.controller.reject(h, err),
+            };
             self.rejected_last = true;
             if self.stats.n_accepted >= 1 {
                 self.stats.n_rejected += 1;
@@ -291,8 +303,13 @@ enum Source {
     Own,
     /// The caller (an ensemble): `h` is the posted attempt's step size, if one is posted.
     Await { h: Option<f64> },
-    /// The caller has evaluated the posted attempt of size `h`: its scaled error norm.
-    Ready { h: f64, err: f64 },
+    /// The caller has evaluated the posted attempt of size `h`: its scaled error norm and,
+    /// if computed there, `(err^EXPO1, max(err, MIN_ERR_OLD)^BETA)` for the controller.
+    Ready {
+        h: f64,
+        err: f64,
+        powers: Option<(f64, f64)>,
+    },
 }
 
 impl<const N: usize> Dopri5<N> {
@@ -311,18 +328,31 @@ impl<const N: usize> Dopri5<N> {
     }
 
     /// Hands in the evaluated posted attempt: `write` fills the stages `k[1..7]`, the stage-6
-    /// argument and the 5th-order solution, and returns the scaled error norm ([`stages`]).
-    pub(crate) fn fulfil(
-        &mut self,
-        write: impl FnOnce(&mut [SVector<f64, N>; 7], &mut SVector<f64, N>, &mut SVector<f64, N>) -> f64,
-    ) {
+    /// argument and the 5th-order solution, and returns the scaled error norm ([`stages`])
+    /// and, optionally, the controller's powers of it (`controller::expo1_power`,
+    /// `controller::beta_power`).
+    pub(crate) fn fulfil(&mut self, write: impl FnOnce(&mut Stages<N>) -> (f64, Option<(f64, f64)>)) {
         let Source::Await { h: Some(h) } = self.source else {
             panic!("no attempt is posted");
         };
-        let err = write(&mut self.k, &mut self.y_stage6, &mut self.y1);
+        let (err, powers) = write(&mut Stages {
+            k: &mut self.k,
+            y_stage6: &mut self.y_stage6,
+            y1: &mut self.y1,
+        });
         self.stats.n_rhs += 6;
-        self.source = Source::Ready { h, err };
+        self.source = Source::Ready { h, err, powers };
     }
+}
+
+/// The buffers an evaluated attempt is written into (see `Dopri5::fulfil`).
+pub(crate) struct Stages<'a, const N: usize> {
+    /// The stages; `k[0]` is the derivative at the start, `k[1..7]` are written.
+    pub k: &'a mut [SVector<f64, N>; 7],
+    /// The argument of stage 6.
+    pub y_stage6: &'a mut SVector<f64, N>,
+    /// The 5th-order solution.
+    pub y1: &'a mut SVector<f64, N>,
 }
 
 /// The right-hand side of [`stages`]: a closure, or a type whose `eval` is inlined into the

@@ -191,7 +191,7 @@ impl<const N: usize> Integrator<N> {
     /// Hands in the evaluated posted attempt (see `Dopri5::fulfil`).
     pub(crate) fn fulfil(
         &mut self,
-        write: impl FnOnce(&mut [SVector<f64, N>; 7], &mut SVector<f64, N>, &mut SVector<f64, N>) -> f64,
+        write: impl FnOnce(&mut super::dopri5::Stages<N>) -> (f64, Option<(f64, f64)>),
     ) {
         self.stepper.fulfil(write);
     }

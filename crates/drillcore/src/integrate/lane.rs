@@ -107,6 +107,7 @@ impl Lane for f64 {
     fn exp(self) -> Self {
         f64::exp(self)
     }
+
     #[inline(always)]
     fn map(self, f: impl Fn(f64) -> f64) -> Self {
         f(self)
@@ -251,6 +252,7 @@ impl<const W: usize> Lane for Lanes<W> {
         let [e] = self.by_four(|x| [x.exp()]);
         e
     }
+
     #[inline(always)]
     fn map(self, f: impl Fn(f64) -> f64) -> Self {
         Self(std::array::from_fn(|i| f(self.0[i])))
@@ -302,7 +304,9 @@ mod tests {
     }
 
     /// The vector sin/cos and exp against `libm`: at most 1 ulp apart on the arguments the
-    /// model meets (bit angles up to 10⁴ rad, tanh arguments up to ±40).
+    /// model meets (bit angles up to 10⁴ rad, tanh arguments up to ±40; sin and cos near their
+    /// zeros against the ulp of 1). (`wide`'s ln is not used: its ln 2 constant has 11 digits,
+    /// a relative error up to 8e-14.)
     #[test]
     fn vector_functions_are_within_one_ulp_of_libm() {
         let (mut worst_sin, mut worst_cos, mut worst_exp) = (0.0f64, 0.0f64, 0.0f64);

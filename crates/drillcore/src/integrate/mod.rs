@@ -57,7 +57,7 @@
 //! ```
 
 pub mod cancel;
-mod controller;
+pub(crate) mod controller;
 pub mod dense;
 pub mod dopri5;
 pub mod error;

@@ -23,7 +23,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use multiversion::multiversion;
 use nalgebra::SVector;
 
-use crate::integrate::dopri5::{stages, StageRhs};
+use crate::integrate::controller::{beta_power, expo1_power};
+use crate::integrate::dopri5::{stages, StageRhs, Stages};
 use crate::integrate::lane::{Lane, Lanes};
 
 use super::contact::WallContact;
@@ -164,7 +165,7 @@ fn run_lanes<const W: usize, T>(
         for (i, lane) in slots.iter_mut().enumerate() {
             if let Some(slot) = lane {
                 let (_, run) = slot.sim.parts();
-                run.fulfil(|k, y_stage6, y1| batch.scatter(i, k, y_stage6, y1));
+                run.fulfil(|out| batch.scatter(i, out));
             }
         }
     }
@@ -191,6 +192,9 @@ struct Batch<const W: usize> {
     y_stage6: LaneState<W>,
     y1: LaneState<W>,
     err: Lanes<W>,
+    /// err^EXPO1 and max(err, MIN_ERR_OLD)^BETA for the step-size controller.
+    fac11: Lanes<W>,
+    err_beta: Lanes<W>,
 }
 
 impl<const W: usize> Batch<W> {
@@ -210,6 +214,8 @@ impl<const W: usize> Batch<W> {
             y_stage6: z,
             y1: z,
             err: Lanes::splat(0.0),
+            fac11: Lanes::splat(0.0),
+            err_beta: Lanes::splat(0.0),
         };
         for i in 0..W {
             batch.gather_run(i, sim);
@@ -229,26 +235,25 @@ impl<const W: usize> Batch<W> {
         }
     }
 
-    /// Writes lane `i`'s stages, stage-6 argument and solution; returns its error norm.
-    fn scatter(
-        &self,
-        i: usize,
-        k: &mut [SVector<f64, 11>; 7],
-        y_stage6: &mut SVector<f64, 11>,
-        y1: &mut SVector<f64, 11>,
-    ) -> f64 {
-        for (ks, lanes) in k.iter_mut().zip(&self.k).skip(1) {
+    /// Writes lane `i`'s stages, stage-6 argument and solution; returns its error norm and,
+    /// where they are finite, the controller's powers of it.
+    fn scatter(&self, i: usize, out: &mut Stages<11>) -> (f64, Option<(f64, f64)>) {
+        for (ks, lanes) in out.k.iter_mut().zip(&self.k).skip(1) {
             for (v, l) in ks.iter_mut().zip(lanes.iter()) {
                 *v = l.get(i);
             }
         }
-        for (v, l) in y_stage6.iter_mut().zip(self.y_stage6.iter()) {
+        for (v, l) in out.y_stage6.iter_mut().zip(self.y_stage6.iter()) {
             *v = l.get(i);
         }
-        for (v, l) in y1.iter_mut().zip(self.y1.iter()) {
+        for (v, l) in out.y1.iter_mut().zip(self.y1.iter()) {
             *v = l.get(i);
         }
-        self.err.get(i)
+        let err = self.err.get(i);
+        let (fac11, err_beta) = (self.fac11.get(i), self.err_beta.get(i));
+        // Zero, subnormal or non-finite norms take the scalar path (ln of them).
+        let usable = err.is_normal() && fac11.is_normal() && err_beta.is_normal();
+        (err, usable.then_some((fac11, err_beta)))
     }
 }
 
@@ -263,83 +268,86 @@ fn by_itself(sim: &Simulator) -> bool {
     sys.contact() != WallContact::Free || !sys.model.options.setpoints.f_0.is_empty()
 }
 
-/// How the lanes' motor voltage is computed: in lanes when every lane runs the same built-in
-/// law (open loop, a held voltage, Eq. 21) at a constant setpoint, else per lane.
-enum Voltage<const W: usize> {
+/// The built-in law every lane runs at a constant setpoint, if they share one: then the motor
+/// voltage is computed in lanes, else per lane ([`Drillstring::voltage`](super::Drillstring::voltage),
+/// the same arithmetic).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Law {
     /// V_c = K_m n ω_d.
-    Open { omega_d: Lanes<W> },
+    Open,
     /// A held voltage (a sampled law between its samples).
-    Held(Lanes<W>),
-    /// Eq. 21 with per-lane gains, ω_d and reference-angle offset.
-    Eq21 {
-        k: [Lanes<W>; 5],
-        omega_d: Lanes<W>,
-        offset: Lanes<W>,
-    },
-    /// Each lane's own law ([`Drillstring::voltage`](super::Drillstring::voltage)).
+    Held,
+    /// Eq. 21.
+    Eq21,
+    /// Each lane's own law.
     PerLane,
 }
 
+/// The lanes' law and its per-lane inputs (gains, ω_d, reference-angle offset, held voltage).
+struct Voltage<const W: usize> {
+    law: Law,
+    k: [Lanes<W>; 5],
+    omega_d: Lanes<W>,
+    offset: Lanes<W>,
+    held: Lanes<W>,
+}
+
 impl<const W: usize> Voltage<W> {
-    /// The common law of `sims`, if they share one.
+    /// The law of `sims` and its inputs, read lane by lane.
     fn of(sims: &[&Simulator; W]) -> Self {
-        let mut v = match Self::lane(sims[0], 0, Self::PerLane) {
-            Some(v) => v,
-            None => return Self::PerLane,
+        let z = Lanes::splat(0.0);
+        let mut v = Self {
+            law: Law::PerLane,
+            k: [z; 5],
+            omega_d: z,
+            offset: z,
+            held: z,
         };
-        for (i, sim) in sims.iter().enumerate().skip(1) {
-            match Self::lane(sim, i, v) {
-                Some(next) => v = next,
-                None => return Self::PerLane,
+        for (i, sim) in sims.iter().enumerate() {
+            let sys = sim.system();
+            let m = &sys.model;
+            let law = match m.options.controller {
+                _ if sys.custom_law.is_some() || !m.options.setpoints.is_constant() => Law::PerLane,
+                Controller::OpenLoop => Law::Open,
+                Controller::Voltage(u) => {
+                    v.held.set(i, u);
+                    Law::Held
+                }
+                Controller::StateFeedback { k } => {
+                    for (kj, g) in v.k.iter_mut().zip(k) {
+                        kj.set(i, g);
+                    }
+                    Law::Eq21
+                }
+                _ => Law::PerLane,
+            };
+            if law == Law::PerLane || (i > 0 && law != v.law) {
+                v.law = Law::PerLane;
+                return v;
             }
+            v.law = law;
+            v.omega_d.set(i, m.params.omega_d);
+            v.offset.set(i, m.options.setpoints.angle_offset);
         }
         v
     }
 
-    /// `v` with lane `i` set from `sim`'s law, or `None` if it is not of `v`'s kind (or not
-    /// a built-in law at a constant setpoint). `PerLane` takes the kind of lane `i`.
-    fn lane(sim: &Simulator, i: usize, v: Self) -> Option<Self> {
-        let sys = sim.system();
-        let m = &sys.model;
-        if sys.custom_law.is_some() || !m.options.setpoints.is_constant() {
-            return None;
-        }
-        let z = Lanes::splat(0.0);
-        let w = m.params.omega_d;
-        let offset = m.options.setpoints.angle_offset;
-        let mut v = match (v, m.options.controller) {
-            (Self::PerLane, Controller::OpenLoop) => Self::Open { omega_d: z },
-            (Self::PerLane, Controller::Voltage(_)) => Self::Held(z),
-            (Self::PerLane, Controller::StateFeedback { .. }) => Self::Eq21 {
-                k: [z; 5],
-                omega_d: z,
-                offset: z,
-            },
-            (v @ Self::Open { .. }, Controller::OpenLoop)
-            | (v @ Self::Held(_), Controller::Voltage(_))
-            | (v @ Self::Eq21 { .. }, Controller::StateFeedback { .. }) => v,
-            _ => return None,
-        };
-        match (&mut v, m.options.controller) {
-            (Self::Open { omega_d }, _) => omega_d.set(i, w),
-            (Self::Held(held), Controller::Voltage(u)) => held.set(i, u),
-            (
-                Self::Eq21 {
-                    k,
-                    omega_d,
-                    offset: o,
-                },
-                Controller::StateFeedback { k: gains },
-            ) => {
-                for (kj, g) in k.iter_mut().zip(gains) {
-                    kj.set(i, g);
-                }
-                omega_d.set(i, w);
-                o.set(i, offset);
+    /// V_c of the lanes at times `t` and states `y` (coefficients `c`).
+    #[inline(always)]
+    fn at(&self, c: &Coefficients<Lanes<W>>, sims: &[&Simulator; W], t: Lanes<W>, y: &LaneState<W>) -> Lanes<W> {
+        match self.law {
+            Law::Open => c.n_k_m * self.omega_d,
+            Law::Held => self.held,
+            Law::Eq21 => {
+                let angle = constant_angle(self.omega_d, t, self.offset);
+                let (phi, phi_rt) = (y[idx::PHI], y[idx::PHI_RT]);
+                let x = [phi - phi_rt, y[idx::PHI_DOT], phi_rt, y[idx::PHI_RT_DOT], y[idx::CURRENT]];
+                eq21(&self.k, c.n_k_m * self.omega_d, self.omega_d, angle, x)
             }
-            _ => unreachable!("matched above"),
+            Law::PerLane => Lanes(std::array::from_fn(|i| {
+                sims[i].system().voltage(t.get(i), &lane_of(y, i))
+            })),
         }
-        Some(v)
     }
 }
 
@@ -357,25 +365,7 @@ impl<const W: usize> StageRhs<Lanes<W>, 11> for LaneRhs<'_, W> {
     #[inline(always)]
     fn eval(&mut self, t: Lanes<W>, y: &LaneState<W>, dy: &mut LaneState<W>) {
         let c = self.coef;
-        let v_c = match &self.voltage {
-            Voltage::Open { omega_d } => c.n_k_m * *omega_d,
-            Voltage::Held(v) => *v,
-            Voltage::Eq21 { k, omega_d, offset } => {
-                let angle = constant_angle(*omega_d, t, *offset);
-                let (phi, phi_rt) = (y[idx::PHI], y[idx::PHI_RT]);
-                let x = [
-                    phi - phi_rt,
-                    y[idx::PHI_DOT],
-                    phi_rt,
-                    y[idx::PHI_RT_DOT],
-                    y[idx::CURRENT],
-                ];
-                eq21(k, c.n_k_m * *omega_d, *omega_d, angle, x)
-            }
-            Voltage::PerLane => Lanes(std::array::from_fn(|i| {
-                self.sims[i].system().voltage(t.get(i), &lane_of(y, i))
-            })),
-        };
+        let v_c = self.voltage.at(c, &self.sims, t, y);
         free_flight_into(c, self.switches, y, v_c, dy);
         for i in (0..W).filter(|&i| self.alone[i]) {
             let mut dyi = SVector::zeros();
@@ -398,18 +388,11 @@ fn kernel<const W: usize>(batch: &mut Batch<W>, sims: &[Option<&Simulator>; W]) 
         .position(Option::is_some)
         .expect("a filled lane");
     let sims: [&Simulator; W] = std::array::from_fn(|i| sims[i].or(sims[first]).expect("filled"));
-    let mut t = Lanes::splat(0.0);
-    let mut h = Lanes::splat(0.0);
-    let mut y: LaneState<W> = SVector::from_element(Lanes::splat(0.0));
-    for (i, sim) in sims.iter().enumerate() {
-        let (ti, hi, yi, k0) = sim.posted().expect("every filled lane has posted");
-        t.set(i, ti);
-        h.set(i, hi);
-        for c in 0..11 {
-            y[c].set(i, yi[c]);
-            batch.k[0][c].set(i, k0[c]);
-        }
-    }
+    let posted = sims.map(|sim| sim.posted().expect("every filled lane has posted"));
+    let t = Lanes(posted.map(|p| p.0));
+    let h = Lanes(posted.map(|p| p.1));
+    let y: LaneState<W> = SVector::from_fn(|c, _| Lanes(std::array::from_fn(|i| posted[i].2[c])));
+    batch.k[0] = SVector::from_fn(|c, _| Lanes(std::array::from_fn(|i| posted[i].3[c])));
     let mut rhs = LaneRhs {
         alone: std::array::from_fn(|i| by_itself(sims[i])),
         voltage: Voltage::of(&sims),
@@ -428,6 +411,10 @@ fn kernel<const W: usize>(batch: &mut Batch<W>, sims: &[Option<&Simulator>; W]) 
         &batch.atol,
         &mut rhs,
     );
+    // ln per lane (libm's; the vector exps are within 1 ulp).
+    let ln_err = batch.err.map(f64::ln);
+    batch.fac11 = expo1_power(ln_err);
+    batch.err_beta = beta_power(ln_err);
 }
 
 /// [`kernel`] at 4 lanes, compiled for AVX2 (and AVX-512) and the baseline, chosen at run time.
