@@ -168,3 +168,35 @@ fn invalid_and_panicking_cases_are_recorded_in_place() {
         );
     }
 }
+
+#[test]
+fn the_ensemble_keeps_the_decimated_series() {
+    use drillcore::batch::{SeriesSpec, Signal};
+    let cases: Vec<Case> = mixed(12);
+    let spec = SeriesSpec {
+        every: 25,
+        signals: vec![Signal::BitSpeed, Signal::Wob],
+    };
+    let case = |i: usize| Ok(cases[i].clone());
+    let lanes = run_batch_engine(12, 2, Some(&spec), Engine::Ensemble(Width::Four), case).unwrap();
+    let scalar = run_batch_engine(12, 1, Some(&spec), Engine::Scalar, case).unwrap();
+    for (i, (a, b)) in lanes.iter().zip(&scalar).enumerate() {
+        // Up to the last sample reached (a failing case stops early, in both the same way).
+        assert_eq!(a.series[0].len(), b.series[0].len(), "case {i}");
+        assert_eq!(a.series[1].len(), b.series[1].len(), "case {i}");
+        if b.ok() && i % 3 == 1 {
+            // The continuous LQR cases: round-off apart.
+            for (x, y) in a.series[0].iter().zip(&b.series[0]) {
+                assert!(
+                    (x - y).abs() <= 1e-6 * y.abs().max(1.0),
+                    "case {i}: {x} vs {y}"
+                );
+            }
+        }
+    }
+    // Keeping series does not change the summaries.
+    let plain = run(&cases, 1, Engine::Ensemble(Width::Eight));
+    for (a, b) in lanes.iter().zip(&plain) {
+        assert_eq!(format!("{:?}", a.run), format!("{:?}", b.run));
+    }
+}

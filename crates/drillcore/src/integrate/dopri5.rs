@@ -331,7 +331,10 @@ impl<const N: usize> Dopri5<N> {
     /// argument and the 5th-order solution, and returns the scaled error norm ([`stages`])
     /// and, optionally, the controller's powers of it (`controller::expo1_power`,
     /// `controller::beta_power`).
-    pub(crate) fn fulfil(&mut self, write: impl FnOnce(&mut Stages<N>) -> (f64, Option<(f64, f64)>)) {
+    pub(crate) fn fulfil(
+        &mut self,
+        write: impl FnOnce(&mut Stages<N>) -> (f64, Option<(f64, f64)>),
+    ) {
         let Source::Await { h: Some(h) } = self.source else {
             panic!("no attempt is posted");
         };

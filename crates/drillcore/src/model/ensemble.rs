@@ -334,14 +334,26 @@ impl<const W: usize> Voltage<W> {
 
     /// V_c of the lanes at times `t` and states `y` (coefficients `c`).
     #[inline(always)]
-    fn at(&self, c: &Coefficients<Lanes<W>>, sims: &[&Simulator; W], t: Lanes<W>, y: &LaneState<W>) -> Lanes<W> {
+    fn at(
+        &self,
+        c: &Coefficients<Lanes<W>>,
+        sims: &[&Simulator; W],
+        t: Lanes<W>,
+        y: &LaneState<W>,
+    ) -> Lanes<W> {
         match self.law {
             Law::Open => c.n_k_m * self.omega_d,
             Law::Held => self.held,
             Law::Eq21 => {
                 let angle = constant_angle(self.omega_d, t, self.offset);
                 let (phi, phi_rt) = (y[idx::PHI], y[idx::PHI_RT]);
-                let x = [phi - phi_rt, y[idx::PHI_DOT], phi_rt, y[idx::PHI_RT_DOT], y[idx::CURRENT]];
+                let x = [
+                    phi - phi_rt,
+                    y[idx::PHI_DOT],
+                    phi_rt,
+                    y[idx::PHI_RT_DOT],
+                    y[idx::CURRENT],
+                ];
                 eq21(&self.k, c.n_k_m * self.omega_d, self.omega_d, angle, x)
             }
             Law::PerLane => Lanes(std::array::from_fn(|i| {
