@@ -41,7 +41,7 @@ use crate::integrate::System;
 pub enum Width {
     /// 4 lanes (AVX2 where the CPU has it, else the baseline instruction set).
     Four,
-    /// 8 lanes (AVX-512).
+    /// 8 lanes (AVX-512; on AVX2 two registers a lane vector).
     Eight,
 }
 
@@ -435,8 +435,9 @@ fn kernel_4(batch: &mut Batch<4>, sims: &[Option<&Simulator>; 4]) {
     kernel(batch, sims)
 }
 
-/// [`kernel`] at 8 lanes, compiled for AVX-512 and the baseline, chosen at run time.
-#[multiversion(targets("x86_64+avx512f"))]
+/// [`kernel`] at 8 lanes, compiled for AVX-512, AVX2 (two registers a lane vector) and the
+/// baseline, chosen at run time.
+#[multiversion(targets("x86_64+avx2", "x86_64+avx512f"))]
 fn kernel_8(batch: &mut Batch<8>, sims: &[Option<&Simulator>; 8]) {
     kernel(batch, sims)
 }
