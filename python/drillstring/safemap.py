@@ -122,6 +122,9 @@ class SafeMap:
     rtol : float
         Relative tolerance of every case (``[map] rtol``), as ``rtol`` of
         :class:`~drillstring.study.Study`; default :data:`~drillstring.study.STUDY_RTOL`.
+    engine : str
+        ``"ensemble"`` (default) or ``"scalar"`` (``[map] engine``), as ``engine`` of
+        :class:`~drillstring.study.Study`.
     """
 
     base: Config
@@ -134,6 +137,7 @@ class SafeMap:
     layers: RandomLayers | None = None
     chunk_size: int = 256
     rtol: float = STUDY_RTOL
+    engine: str = "ensemble"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "omega_d", real_list("map.omega_d", self.omega_d))
@@ -193,12 +197,13 @@ class SafeMap:
             layers=self.layers,
             sweep={"params.omega_d": self.omega_d, "params.f_0": self.f_0},
             rtol=self.rtol,
+            engine=self.engine,
         )
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], root: Path | None = None) -> SafeMap:
         """From the TOML layout: ``[map]`` (``omega_d``, ``f_0`` lists, ``cases_per_point``,
-        ``seed``, optional ``controllers``, ``chunk_size``, ``rtol``), ``[base]``,
+        ``seed``, optional ``controllers``, ``chunk_size``, ``rtol``, ``engine``), ``[base]``,
         ``[distributions]``, ``[layers]`` as in a study file (the rtol's precedence too:
         ``map.rtol``, else ``base.solver.rtol`` of this file, else the study default)."""
         allowed = ("map", "base", "distributions", "layers")
@@ -209,7 +214,16 @@ class SafeMap:
                 raise ConfigError(
                     f"unknown key {shorten(repr(key))}; allowed: {', '.join(allowed)}", field=key
                 )
-        keys = ("omega_d", "f_0", "cases_per_point", "seed", "controllers", "chunk_size", "rtol")
+        keys = (
+            "omega_d",
+            "f_0",
+            "cases_per_point",
+            "seed",
+            "controllers",
+            "chunk_size",
+            "rtol",
+            "engine",
+        )
         tables = {name: data.get(name, {}) for name in ("map", "distributions")}
         for name, table in tables.items():
             if not isinstance(table, Mapping):
