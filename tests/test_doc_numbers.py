@@ -3,30 +3,20 @@
 
 from __future__ import annotations
 
-import importlib.util
 import re
 import shutil
-import sys
 from pathlib import Path
 
 import pytest
+from repo_scripts import load_script
 
 ROOT = Path(__file__).resolve().parent.parent
-_SCRIPT = ROOT / "scripts" / "doc_numbers.py"
 
 pytest.importorskip("matplotlib")
 pytest.importorskip("pandas")
 
 
-def _load():
-    spec = importlib.util.spec_from_file_location("doc_numbers", _SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["doc_numbers"] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
-
-
-doc_numbers = _load()
+doc_numbers = load_script("scripts/doc_numbers.py")
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,7 @@ output (``benches/bench_tolerance.py``)."""
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import json
-import sys
 import textwrap
 from pathlib import Path
 
@@ -29,6 +27,7 @@ from drillstring.study import (
     run_study,
 )
 from drillstring.tomlio import read_toml
+from repo_scripts import load_script
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
@@ -197,12 +196,7 @@ def test_a_map_passes_its_rtol_to_every_controller(tmp_path):
 
 
 def _bench():
-    path = ROOT / "benches" / "bench_tolerance.py"
-    spec = importlib.util.spec_from_file_location("bench_tolerance", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bench_tolerance"] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_script("benches/bench_tolerance.py")
 
 
 def test_the_docs_quote_the_tolerance_benchmark_output():
