@@ -57,6 +57,7 @@ import numpy as np
 from drillstring.safemap import INDICATORS, indicators, load_map_spec, run_map
 from drillstring.study import (
     COUNT_METRICS,
+    ENGINES,
     FLOAT_METRICS,
     STUDY_RTOL,
     load_study,
@@ -78,8 +79,10 @@ _VERDICT = re.compile(
 )
 
 
-def study_at(base, n_cases: int, rtol: float, atol: float | None = None):
-    study = dataclasses.replace(base, n_cases=n_cases, chunk_size=min(500, n_cases), rtol=rtol)
+def study_at(base, n_cases: int, rtol: float, atol: float | None, engine: str):
+    study = dataclasses.replace(
+        base, n_cases=n_cases, chunk_size=min(500, n_cases), rtol=rtol, engine=engine
+    )
     if atol is not None:
         solver = dataclasses.replace(study.base.solver, atol=atol)
         study = dataclasses.replace(study, base=dataclasses.replace(study.base, solver=solver))
@@ -144,7 +147,7 @@ def compare(df, ref) -> dict:
     return {"n_compared": n, "per_case": per_case, "stats": stats, "flips": flips}
 
 
-def map_runs(rtols: list[float], reference: float, threads: int, tmp: Path) -> dict:
+def map_runs(rtols: list[float], reference: float, threads: int, engine: str, tmp: Path) -> dict:
     """The safe map of ``examples/study_safe_map.toml`` (open loop and LQR, 54 points x 32
     formations) at each rtol against ``reference``: per controller and indicator the fraction
     of cases whose verdict flips, the cells whose probability changes and the largest change."""
@@ -153,7 +156,8 @@ def map_runs(rtols: list[float], reference: float, threads: int, tmp: Path) -> d
     for rtol in [reference, *rtols]:
         out = tmp / f"map-{rtol:g}"
         t0 = time.perf_counter()
-        run_map(dataclasses.replace(spec, rtol=rtol), out, threads=threads, progress=False)
+        run_map(dataclasses.replace(spec, rtol=rtol, engine=engine), out, threads=threads,
+                progress=False)  # fmt: skip
         walls[rtol] = time.perf_counter() - t0
         frames[rtol] = {k: load_study(out / k) for k in spec.controllers}
         rhs[rtol] = float(np.mean([f["n_rhs"].astype(float).mean()
@@ -272,7 +276,8 @@ def render_table(data: dict) -> str:
         )
     meta = (
         f"\n{data['n_cases']} cases of `examples/study_formation.toml`, {data['threads']}"
-        f" engine threads, best of {data['rounds']} round(s), atol 1e-9; {data['date']},"
+        f" threads of the {data['engine']} engine, best of {data['rounds']} round(s), atol 1e-9;"
+        f" {data['date']},"
         f" drillstring {data['version']}, `{data['command']}`.\n"
     )
     return "\n".join(lines) + "\n" + meta
@@ -566,6 +571,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=1, help="timing rounds (best is kept)")
     parser.add_argument("--rtols", type=float, nargs="+", default=[1e-4, 1e-5, 1e-6, 1e-7, 1e-8])
     parser.add_argument("--reference", type=float, default=1e-10)
+    parser.add_argument("--engine", choices=ENGINES, default="ensemble",
+                        help="the batch engine of every run (study and map)")  # fmt: skip
     parser.add_argument("--atol-check", action="store_true",
                         help="also run with atol = rtol x 1e-3")  # fmt: skip
     parser.add_argument("--no-map", action="store_true", help="skip the safe map")
@@ -593,7 +600,8 @@ def main(argv: list[str] | None = None) -> int:
             for i in order:
                 rtol, atol, _ = configs[i]
                 out = Path(tmp) / f"r{k}-{i}"
-                wall = run_once(study_at(spec, args.cases, rtol, atol), out, args.threads)
+                study = study_at(spec, args.cases, rtol, atol, args.engine)
+                wall = run_once(study, out, args.threads)
                 walls[i].append(wall)
                 if k == 0:
                     frames[i] = load_study(out)
@@ -601,7 +609,7 @@ def main(argv: list[str] | None = None) -> int:
                       file=sys.stderr, flush=True)  # fmt: skip
         safe_map = None
         if not args.no_map:
-            safe_map = map_runs(args.rtols, args.reference, args.threads, Path(tmp))
+            safe_map = map_runs(args.rtols, args.reference, args.threads, args.engine, Path(tmp))
     ref = frames[0]
     runs = []
     for i, (rtol, atol, is_ref) in enumerate(configs):
@@ -624,6 +632,7 @@ def main(argv: list[str] | None = None) -> int:
         "n_cases": args.cases,
         "threads": args.threads,
         "rounds": args.rounds,
+        "engine": args.engine,
         "date": datetime.date.today().isoformat(),
         "version": package_version(),
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python"
