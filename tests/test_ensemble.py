@@ -5,14 +5,17 @@ the choices."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 from drillstring import _drillcore
 from drillstring.study import load_study_spec
+from repo_scripts import load_script
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
 
 
 def _study_inputs(n: int):
@@ -74,3 +77,24 @@ def test_an_unknown_engine_is_a_value_error():
     core, over = _study_inputs(20)
     with pytest.raises(ValueError, match="engine = \"gpu\": allowed are 'auto', 'scalar'"):
         _drillcore.simulate_batch(core, over, 1, engine="gpu")
+
+
+def test_the_docs_quote_the_ensemble_benchmark_output():
+    bench = load_script("benches/bench_ensemble.py")
+    blocks = bench._BLOCK.findall((ROOT / "docs" / "performance.md").read_text())
+    assert {name for _, name, _, _ in blocks} >= {"ensemble", "ensemble-avx2"}
+    for _, name, text, _ in blocks:
+        data = json.loads((ROOT / "docs" / "figures" / f"{name}.json").read_text())
+        assert text == bench.render(data), (
+            f"docs/performance.md does not quote docs/figures/{name}.json; rerun `python"
+            f" benches/bench_ensemble.py --from-json docs/figures/{name}.json --write-docs`"
+        )
+        # What the page says of the measurement holds in it.
+        det = data["determinism"]
+        assert all(not bad for bad in det["differing_columns"].values()), name
+        assert det["ensemble_vs_scalar"]["same_failures"], name
+    # Measured on an AVX-512 and an AVX2 machine: the same results (one arithmetic, any ISA).
+    det = {name: json.loads((ROOT / "docs" / "figures" / f"{name}.json").read_text())
+           for name in ("ensemble", "ensemble-avx2")}  # fmt: skip
+    first, second = (d["determinism"] | {"map_flips": d["map_flips"]} for d in det.values())
+    assert first == second
