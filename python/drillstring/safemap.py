@@ -42,6 +42,7 @@ from .config import _check_int as _int
 from .errors import ConfigError, ConfigTypeError, StudyError, shorten
 from .formation import Distribution, RandomLayers
 from .study import (
+    STUDY_ENGINE,
     STUDY_RTOL,
     Study,
     StudyReport,
@@ -123,8 +124,8 @@ class SafeMap:
         Relative tolerance of every case (``[map] rtol``), as ``rtol`` of
         :class:`~drillstring.study.Study`; default :data:`~drillstring.study.STUDY_RTOL`.
     engine : str
-        ``"ensemble"`` (default) or ``"scalar"`` (``[map] engine``), as ``engine`` of
-        :class:`~drillstring.study.Study`.
+        ``"ensemble"`` or ``"scalar"`` (``[map] engine``), as ``engine`` of
+        :class:`~drillstring.study.Study`; default :data:`~drillstring.study.STUDY_ENGINE`.
     """
 
     base: Config
@@ -137,7 +138,7 @@ class SafeMap:
     layers: RandomLayers | None = None
     chunk_size: int = 256
     rtol: float = STUDY_RTOL
-    engine: str = "ensemble"
+    engine: str = STUDY_ENGINE
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "omega_d", real_list("map.omega_d", self.omega_d))

@@ -110,6 +110,7 @@ from .tomlio import read_toml
 
 __all__ = [
     "COUNT_METRICS",
+    "ENGINES",
     "FLOAT_METRICS",
     "SUMMARY_METRICS",
     "ChunkDone",
@@ -120,6 +121,7 @@ __all__ = [
     "add_study_arguments",
     "dask_client",
     "SERIES_SIGNALS",
+    "STUDY_ENGINE",
     "STUDY_RTOL",
     "load_series",
     "load_study",
@@ -162,6 +164,10 @@ SCHEDULER_TIMEOUT = 10.0
 #: The relative tolerance of every case of a study that does not set its own (``[study]
 #: rtol``), chosen from the tolerance study in ``docs/studies.md`` ("Accuracy of a study").
 STUDY_RTOL = 1e-5
+#: The batch engines a study can run on (:attr:`Study.engine`), the first its default.
+ENGINES = ("ensemble", "scalar")
+#: The engine of a study that does not choose one (``[study] engine``).
+STUDY_ENGINE = ENGINES[0]
 
 
 def package_version() -> str:
@@ -232,7 +238,7 @@ class Study:
     sweep: Mapping[str, Sequence[float]] = field(default_factory=dict)
     series: Mapping[str, Any] | None = None
     rtol: float = STUDY_RTOL
-    engine: str = "ensemble"
+    engine: str = STUDY_ENGINE
 
     def __post_init__(self) -> None:
         if not isinstance(self.base, Config):
@@ -243,7 +249,8 @@ class Study:
         object.__setattr__(self, "rtol", rtol)
         if self.engine not in ENGINES:
             raise ConfigError(
-                f"study.engine = {self.engine!r}: allowed are 'ensemble' or 'scalar'",
+                f"study.engine = {self.engine!r}: allowed are"
+                f" {' or '.join(repr(e) for e in ENGINES)}",
                 field="study.engine",
             )
         if self.base.solver.rtol != rtol:
@@ -462,7 +469,7 @@ class Study:
         return cls(
             base=base,
             rtol=study_rtol(head.get("rtol"), data.get("base", {})),
-            engine=head.get("engine", "ensemble"),
+            engine=head.get("engine", STUDY_ENGINE),
             n_cases=n_cases,
             seed=head["seed"],
             chunk_size=head.get("chunk_size", 1000),
@@ -678,7 +685,7 @@ def _run_engine(
     threads: int,
     series: Mapping[str, Any] | None = None,
     observer: Mapping[str, np.ndarray] | None = None,
-    engine: str = "ensemble",
+    engine: str = STUDY_ENGINE,
 ) -> dict[str, Any]:
     """One batch call: ``_drillcore.simulate_batch`` (rayon, GIL released; see
     ``_drillcore.pyi``) on ``engine`` (:attr:`Study.engine`). ``observer``: the matrices of
@@ -700,9 +707,6 @@ def _run_engine(
         **extra,
     )
 
-
-#: The batch engines a study can run on (:attr:`Study.engine`).
-ENGINES = ("ensemble", "scalar")
 
 #: The per-case key of the sensor noise's seed (drawn when the base has noisy sensors).
 SENSOR_SEED = "sensors.seed"
