@@ -40,9 +40,10 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from drillstring import _drillcore
-from drillstring.safemap import load_map_spec
-from drillstring.study import load_study_spec
+from drillstring.safemap import INDICATORS, indicators, load_map_spec
+from drillstring.study import _engine_overrides, load_study_spec
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benches" / "peers"))
@@ -56,6 +57,19 @@ ENGINES = ("scalar", "lanes4", "lanes8")
 NUMBA_KEYS = ("k_c", "s_0", "mu", "zeta", "omega_d", "f_0")
 
 
+def batch_inputs(study, cases) -> tuple[dict, dict, dict]:
+    """``cases`` of ``study`` as its chunks give them to the engine: the per-case inputs, the
+    core dict and the per-case overrides (the study's own ``_engine_overrides``)."""
+    inputs = study.inputs(cases)
+    return inputs, study.base.to_core_dict(), _engine_overrides(study, inputs)
+
+
+def verdicts(cols: dict) -> pd.DataFrame:
+    """The per-case indicators of ``drillstring.safemap`` (stick-slip, bit bounce, wall
+    impacts) of a batch call's summary columns."""
+    return indicators(pd.DataFrame(cols))
+
+
 class Workload:
     """One study's first n cases: the core dict, the per-case overrides, the numba inputs."""
 
@@ -63,9 +77,7 @@ class Workload:
         self.name = name
         self.parts = []
         for study in studies:
-            inputs = study.inputs(range(n))
-            core = study.base.to_core_dict()
-            over = {k: np.asarray(v, float) for k, v in inputs.items() if k.startswith("params.")}
+            _, core, over = batch_inputs(study, range(n))
             self.parts.append((core, over, self._numba_args(core, over, n)))
         self.n = n * len(studies)
 
@@ -225,9 +237,7 @@ def determinism(study, n: int) -> dict:
     """The ensemble's per-case results under other threads, chunks, orders and widths (exact),
     and against the scalar engine: the distribution of per-case differences and the study
     statistics of both with their Monte Carlo standard errors."""
-    inputs = study.inputs(range(n))
-    core = study.base.to_core_dict()
-    over = {k: np.asarray(v, float) for k, v in inputs.items() if k.startswith("params.")}
+    _, core, over = batch_inputs(study, range(n))
     run = lambda o, th=1, engine="auto": columns(  # noqa: E731
         _drillcore.simulate_batch(core, o, th, engine=engine))
     ref = run(over)
@@ -251,15 +261,16 @@ def determinism(study, n: int) -> dict:
         diffs[k] = {"identical": float((a == b).mean()),
                     **{f"q{q}": float(np.quantile(rel, q / 100)) for q in (50, 90, 99)},
                     "max": float(rel.max())}
-    diffs["stick_slip_verdict_flips"] = int(
-        ((ref["stick_fraction"][ok] > 0) != (scalar["stick_fraction"][ok] > 0)).sum())
+    stick = {name: verdicts(cols)["stick_slip"].to_numpy()[ok]
+             for name, cols in (("ensemble", ref), ("scalar", scalar))}
+    diffs["stick_slip_verdict_flips"] = int((stick["ensemble"] != stick["scalar"]).sum())
     stats = {}
     for name, cols in (("ensemble", ref), ("scalar", scalar)):
         s = {}
         for k in ("mean_bit_speed_last_half", "stick_fraction", "peak_lateral", "rms_top_torque"):
             v = cols[k][ok]
             s[f"mean {k}"] = (float(v.mean()), float(v.std(ddof=1) / np.sqrt(len(v))))
-        p = float((cols["stick_fraction"][ok] > 0).mean())
+        p = float(stick[name].mean())
         s["P(stick-slip)"] = (p, float(np.sqrt(p * (1 - p) / ok.sum())))
         stats[name] = s
     return {"cases": n, "differing_columns": report, "ensemble_vs_scalar": diffs,
@@ -272,20 +283,16 @@ def map_flips(safe) -> dict:
     out = {}
     for c in safe.controllers:
         st = safe.study(c)
-        inputs = st.inputs(range(st.n_cases))
-        core = st.base.to_core_dict()
-        over = {k: np.asarray(v, float) for k, v in inputs.items() if k.startswith("params.")}
-        res = {e: columns(_drillcore.simulate_batch(core, over, 2, engine=e))
+        inputs, core, over = batch_inputs(st, range(st.n_cases))
+        ind = {e: verdicts(columns(_drillcore.simulate_batch(core, over, 2, engine=e)))
                for e in ("auto", "scalar")}
         point = np.asarray(inputs["point"])
-        ind = {e: {"stick-slip": (r["stick_fraction"] > 0) | (r["min_bit_speed"] < 0.1),
-                   "bit bounce": r["n_lift_offs"] > 0, "wall impacts": r["n_impacts"] > 0}
-               for e, r in res.items()}
-        for k in ind["auto"]:
-            a, b = ind["auto"][k], ind["scalar"][k]
+        for key, label in INDICATORS.items():
+            a, b = ind["auto"][key].to_numpy(), ind["scalar"][key].to_numpy()
             cells = [p for p in np.unique(point) if a[point == p].mean() != b[point == p].mean()]
-            out[f"{c} {k}"] = {"cases": int(len(a)), "flips": int((a != b).sum()),
-                               "cells_changed": len(cells), "cells": int(len(np.unique(point)))}
+            out[f"{c} {label}"] = {"cases": int(len(a)), "flips": int((a != b).sum()),
+                                   "cells_changed": len(cells),
+                                   "cells": int(len(np.unique(point)))}
     return out
 
 
