@@ -11,7 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from drillstring import _drillcore
-from drillstring.study import load_study_spec
+from drillstring.errors import ConfigError
+from drillstring.safemap import SafeMap, load_map_spec
+from drillstring.study import STUDY_ENGINE, load_study_spec
 from repo_scripts import load_script
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -79,22 +81,38 @@ def test_an_unknown_engine_is_a_value_error():
         _drillcore.simulate_batch(core, over, 1, engine="gpu")
 
 
+def test_a_map_passes_its_engine_to_every_controller(tmp_path):
+    spec = load_map_spec(EXAMPLES / "study_safe_map.toml")
+    assert spec.engine == "scalar"  # pinned: the engine of the map docs/studies.md shows
+    assert {spec.study(k).engine for k in spec.controllers} == {"scalar"}
+    text = (EXAMPLES / "study_safe_map.toml").read_text()
+    (tmp_path / "d.toml").write_text(text.replace('\nengine = "scalar"', '\n# engine = "scalar"'))
+    assert load_map_spec(tmp_path / "d.toml").engine == STUDY_ENGINE == "ensemble"
+    with pytest.raises(ConfigError, match="^map.engine = 'gpu': allowed are 'ensemble' or") as info:
+        SafeMap(base=spec.base, omega_d=[10.0], f_0=[1e5], cases_per_point=1, seed=0, engine="gpu")
+    assert info.value.field == "map.engine"
+
+
 def test_the_docs_quote_the_ensemble_benchmark_output():
     bench = load_script("benches/bench_ensemble.py")
     blocks = bench._BLOCK.findall((ROOT / "docs" / "performance.md").read_text())
-    assert {name for _, name, _, _ in blocks} >= {"ensemble", "ensemble-avx2"}
+    data = {
+        name: json.loads((ROOT / "docs" / "figures" / f"{name}.json").read_text())
+        for _, name, _, _ in blocks
+    }
+    assert set(data) >= {"ensemble", "ensemble-avx2"}
     for _, name, text, _ in blocks:
-        data = json.loads((ROOT / "docs" / "figures" / f"{name}.json").read_text())
-        assert text == bench.render(data), (
+        assert text == bench.render(data[name]), (
             f"docs/performance.md does not quote docs/figures/{name}.json; rerun `python"
             f" benches/bench_ensemble.py --from-json docs/figures/{name}.json --write-docs`"
         )
         # What the page says of the measurement holds in it.
-        det = data["determinism"]
+        det = data[name]["determinism"]
         assert all(not bad for bad in det["differing_columns"].values()), name
         assert det["ensemble_vs_scalar"]["same_failures"], name
     # Measured on an AVX-512 and an AVX2 machine: the same results (one arithmetic, any ISA).
-    det = {name: json.loads((ROOT / "docs" / "figures" / f"{name}.json").read_text())
-           for name in ("ensemble", "ensemble-avx2")}  # fmt: skip
-    first, second = (d["determinism"] | {"map_flips": d["map_flips"]} for d in det.values())
+    first, second = (
+        data[name]["determinism"] | {"map_flips": data[name]["map_flips"]}
+        for name in ("ensemble", "ensemble-avx2")
+    )
     assert first == second
