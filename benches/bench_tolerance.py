@@ -291,8 +291,10 @@ def render_metrics(data: dict, rtols: tuple[float, ...]) -> str:
         f"rtol {_g(t)}: median · p95 · Δmean (SE)" for t in rtols
     )
     lines = [head + " |", "| --- | --- |" + " ---: |" * len(rtols)]
-    for name in FLOAT_METRICS + COUNT_METRICS:
-        kind = rows[rtols[0]]["compare"]["per_case"][name]["kind"]
+    # The metrics the benchmark measured (a JSON written before a metric existed lacks it).
+    measured = rows[rtols[0]]["compare"]["per_case"]
+    for name in (n for n in FLOAT_METRICS + COUNT_METRICS if n in measured):
+        kind = measured[name]["kind"]
         cells = []
         for t in rtols:
             pc = rows[t]["compare"]["per_case"][name]

@@ -113,16 +113,16 @@ FIELDS: tuple[dict[str, Any], ...] = (
 DERIVED_NAMES: tuple[str, ...] = ('i_a', 'i_p', 'shear_modulus', 'j', 'm', 'm_f', 'm_lat', 'k_0', 'k_tob', 'k_wob', 'k_t', 'c_h', 'c_v', 'm_a', 'k_a', 'clearance', 'r_collar', 'r_h', 'rop', 'delta_c', 'tob_cutting', 'j_drive', 'n_k_m', 'omega_axial', 'omega_torsional', 'omega_whirl', 'omega_axial_contact')
 
 #: Summary metrics of a run: floats, then counts.
-SUMMARY_FLOATS: tuple[str, ...] = ('peak_bit_speed', 'min_bit_speed', 'stick_fraction', 'off_bottom_fraction', 'peak_lateral', 'rms_top_torque', 'peak_top_torque', 'mean_wob_last_half', 'mean_bit_speed_last_half', 'max_table_speed_deviation', 'wall_contact_fraction')
+SUMMARY_FLOATS: tuple[str, ...] = ('peak_bit_speed', 'min_bit_speed', 'stick_fraction', 'off_bottom_fraction', 'peak_lateral', 'rms_top_torque', 'peak_top_torque', 'mean_wob_last_half', 'mean_bit_speed_last_half', 'max_table_speed_deviation', 'wall_contact_fraction', 'peak_v_c', 'peak_current', 'out_of_range_fraction')
 SUMMARY_COUNTS: tuple[str, ...] = ('n_impacts', 'n_lift_offs')
 #: The SI unit of each summary metric (empty for fractions and counts).
-SUMMARY_UNITS: dict[str, str] = {'peak_bit_speed': 'rad/s', 'min_bit_speed': 'rad/s', 'stick_fraction': '', 'off_bottom_fraction': '', 'peak_lateral': 'm', 'rms_top_torque': 'N m', 'peak_top_torque': 'N m', 'mean_wob_last_half': 'N', 'mean_bit_speed_last_half': 'rad/s', 'max_table_speed_deviation': 'rad/s', 'wall_contact_fraction': '', 'n_impacts': '', 'n_lift_offs': ''}
+SUMMARY_UNITS: dict[str, str] = {'peak_bit_speed': 'rad/s', 'min_bit_speed': 'rad/s', 'stick_fraction': '', 'off_bottom_fraction': '', 'peak_lateral': 'm', 'rms_top_torque': 'N m', 'peak_top_torque': 'N m', 'mean_wob_last_half': 'N', 'mean_bit_speed_last_half': 'rad/s', 'max_table_speed_deviation': 'rad/s', 'wall_contact_fraction': '', 'peak_v_c': 'V', 'peak_current': 'A', 'out_of_range_fraction': '', 'n_impacts': '', 'n_lift_offs': ''}
 
 #: Columns of a batch result (``_drillcore.simulate_batch``): floats, then counts.
-BATCH_FLOATS: tuple[str, ...] = ('peak_bit_speed', 'min_bit_speed', 'stick_fraction', 'off_bottom_fraction', 'peak_lateral', 'rms_top_torque', 'peak_top_torque', 'mean_wob_last_half', 'mean_bit_speed_last_half', 'max_table_speed_deviation', 'wall_contact_fraction', 'f_bar', 't_reached')
+BATCH_FLOATS: tuple[str, ...] = ('peak_bit_speed', 'min_bit_speed', 'stick_fraction', 'off_bottom_fraction', 'peak_lateral', 'rms_top_torque', 'peak_top_torque', 'mean_wob_last_half', 'mean_bit_speed_last_half', 'max_table_speed_deviation', 'wall_contact_fraction', 'peak_v_c', 'peak_current', 'out_of_range_fraction', 'f_bar', 't_reached')
 BATCH_COUNTS: tuple[str, ...] = ('n_impacts', 'n_lift_offs', 'n_touch_downs', 'n_contact_mode_changes', 'final_layer', 'n_rhs', 'n_accepted', 'n_rejected', 'n_events', 'frictionless_fallbacks')
 #: Signals a batch can keep as decimated series.
-SERIES_SIGNALS: tuple[str, ...] = ('bit_speed', 'table_speed', 'wob', 'top_torque', 'lateral_r', 'x', 'contact_mode')
+SERIES_SIGNALS: tuple[str, ...] = ('bit_speed', 'table_speed', 'wob', 'top_torque', 'lateral_r', 'x', 'contact_mode', 'v_c', 'current')
 
 
 @dataclass(frozen=True)

@@ -222,7 +222,8 @@ def _extra_metrics(res) -> dict[str, float]:
     last = t >= 0.5 * res.config.run.t_end
     speed = res["bit_speed"][last]
     p = res.config.params
-    v_open = p.k_m * p.n * p.omega_d
+    # The open-loop voltage K_m n omega_d(t) at the setpoint in force at each sample.
+    v_open = p.k_m * p.n * res["omega_d"]
     return {
         "bit_speed_std_last_half": float(np.std(speed)) if speed.size else np.nan,
         "peak_v_c_deviation": float(np.max(np.abs(res["v_c"] - v_open))),

@@ -52,6 +52,7 @@ UNITS = {
     "tob": "N m",
     "top_torque": "N m",
     "v_c": "V",
+    "omega_d": "rad/s",
     "bit_speed": "rad/s",
     "table_speed": "rad/s",
     "lateral_r": "m",
@@ -327,7 +328,10 @@ class Result:
 def verdicts(summary: dict[str, Any]) -> dict[str, Any]:
     """Reads a run summary: ``stick_slip`` (the bit stuck, |φ̇| < :data:`STICK_SPEED`, in some
     sample), ``bit_bounce`` (at least one lift-off), ``n_lift_offs``, ``off_bottom_fraction``,
-    ``n_impacts`` (collar/wall impacts) and ``wall_contact_fraction``."""
+    ``n_impacts`` (collar/wall impacts), ``wall_contact_fraction`` and ``drive_out_of_range``
+    (some sample left the drive's plausible envelope: |I| above the stall current or |V_c|
+    above twice the open-loop voltage, ``out_of_range_fraction`` > 0; docs/model.md, "Drive
+    envelope"). A summary saved before that metric existed reads as inside the envelope."""
     return {
         "stick_slip": bool(summary["stick_fraction"] > 0.0),
         "bit_bounce": bool(summary["n_lift_offs"] > 0),
@@ -335,18 +339,20 @@ def verdicts(summary: dict[str, Any]) -> dict[str, Any]:
         "off_bottom_fraction": float(summary["off_bottom_fraction"]),
         "n_impacts": int(summary["n_impacts"]),
         "wall_contact_fraction": float(summary["wall_contact_fraction"]),
+        "drive_out_of_range": bool(summary.get("out_of_range_fraction", 0.0) > 0.0),
     }
 
 
 def _verdict_line(v: dict[str, Any]) -> str:
     bounce = f"bit bounce ({v['n_lift_offs']} lift-offs)" if v["bit_bounce"] else "no bit bounce"
-    return ", ".join(
-        (
-            "stick-slip" if v["stick_slip"] else "no stick-slip",
-            bounce,
-            f"{v['n_impacts']} wall impacts",
-        )
-    )
+    parts = [
+        "stick-slip" if v["stick_slip"] else "no stick-slip",
+        bounce,
+        f"{v['n_impacts']} wall impacts",
+    ]
+    if v.get("drive_out_of_range"):
+        parts.append("DRIVE OUT OF RANGE (current or voltage beyond the drive's envelope)")
+    return ", ".join(parts)
 
 
 def _pandas(what: str) -> Any:

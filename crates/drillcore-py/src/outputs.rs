@@ -43,6 +43,7 @@ impl Outputs {
             ("tob", g.tob),
             ("top_torque", g.top_torque),
             ("v_c", g.v_c),
+            ("omega_d", g.omega_d),
             ("current", g.current),
             ("bit_speed", g.bit_speed),
             ("table_speed", g.table_speed),

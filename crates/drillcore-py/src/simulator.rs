@@ -307,9 +307,12 @@ impl PySimulator {
     }
 
     fn set_voltage(&self, py: Python<'_>, v: f64) -> PyResult<()> {
-        *lock(&self.installed) = None;
+        // The busy check comes first: a controller calling this while its run advances must
+        // get the busy error, not wait on a lock its own run holds.
         self.with(|s| s.set_voltage(v))?
-            .map_err(|e| step_err(py, &e, None))
+            .map_err(|e| step_err(py, &e, None))?;
+        *lock(&self.installed) = None;
+        Ok(())
     }
 
     fn set_omega_d(&self, py: Python<'_>, omega_d: f64) -> PyResult<()> {
@@ -392,23 +395,25 @@ impl PySimulator {
         *lock(&self.error) = None;
         let until = until.unwrap_or_else(|| sim.t_end());
         // The controller already in the loop, called again: the run goes on as one long run
-        // (it took the sample of this instant at the end of the last call).
-        let mut installed = lock(&self.installed);
-        let same = installed
+        // (it took the sample of this instant at the end of the last call). No lock is held
+        // while the controller runs (its first sample is taken by `set_sampled`): a
+        // controller that calls back into the simulator gets the busy error, never a wait.
+        let same = lock(&self.installed)
             .as_ref()
             .is_some_and(|(c, p)| c.is(&controller) && *p == period);
         let start = if same {
             Ok(())
         } else {
-            *installed = Some((controller.clone_ref(py), period));
+            let installed = (controller.clone_ref(py), period);
             let law = PyLaw {
                 controller,
                 period,
                 error: Arc::clone(&self.error),
             };
-            sim.set_sampled(Box::new(law), self.sensors)
+            let started = sim.set_sampled(Box::new(law), self.sensors);
+            *lock(&self.installed) = Some(installed);
+            started
         };
-        drop(installed);
         let result = start.and_then(|()| {
             if until > sim.t() {
                 py.detach(|| sim.advance_to(until))

@@ -119,11 +119,15 @@ pub enum Signal {
     Axial,
     /// Contact-mode code (0 free, 1 rolling, 2 sliding, 3 compliant).
     ContactMode,
+    /// Motor voltage V_c the right-hand side used, V.
+    VC,
+    /// Motor current I, A.
+    Current,
 }
 
 impl Signal {
     /// Every signal.
-    pub const ALL: [Signal; 7] = [
+    pub const ALL: [Signal; 9] = [
         Signal::BitSpeed,
         Signal::TableSpeed,
         Signal::Wob,
@@ -131,6 +135,8 @@ impl Signal {
         Signal::LateralR,
         Signal::Axial,
         Signal::ContactMode,
+        Signal::VC,
+        Signal::Current,
     ];
 
     /// The name used by the bindings (as in `Signals`; `x` as in `PUBLIC_NAMES`).
@@ -143,6 +149,8 @@ impl Signal {
             Signal::LateralR => "lateral_r",
             Signal::Axial => "x",
             Signal::ContactMode => "contact_mode",
+            Signal::VC => "v_c",
+            Signal::Current => "current",
         }
     }
 
@@ -160,6 +168,8 @@ impl Signal {
             Signal::LateralR => s.lateral_r,
             Signal::Axial => s.axial,
             Signal::ContactMode => f64::from(s.contact_mode),
+            Signal::VC => s.v_c,
+            Signal::Current => s.current,
         }
     }
 }

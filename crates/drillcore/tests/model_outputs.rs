@@ -8,13 +8,15 @@ use drillcore::model::{
     bit, simulate, simulate_formation, to_public, Controller, Formation, Layer, ModelOptions,
     Params, Simulation, Summary,
 };
-use drillcore::model::{EventCounts, Sample, SummaryAccumulator};
+use drillcore::model::{Envelope, EventCounts, Model, Sample, SummaryAccumulator};
 
 /// The summary of `sim` recomputed from its derived signals and states.
 fn summary_from_signals(p: &Params, sim: &Simulation) -> Summary {
     let g = sim.signals();
     let states = sim.states();
-    let mut acc = SummaryAccumulator::new(sim.t.len());
+    // These runs have no setpoint schedule: the envelope is that of the parameters.
+    let model = Model::new(*p, ModelOptions::default()).unwrap();
+    let mut acc = SummaryAccumulator::new(sim.t.len(), Envelope::of(&model));
     for (i, &t) in sim.t.iter().enumerate() {
         acc.push(&Sample {
             t,
@@ -25,7 +27,9 @@ fn summary_from_signals(p: &Params, sim: &Simulation) -> Summary {
             lateral_r: g.lateral_r[i],
             axial: states[i][9],
             contact_mode: g.contact_mode[i],
-            omega_d: p.omega_d,
+            omega_d: g.omega_d[i],
+            v_c: g.v_c[i],
+            current: g.current[i],
         });
     }
     let counts = EventCounts {

@@ -73,6 +73,9 @@ pub struct Drillstring {
     next_interface: usize,
     /// Index of the layer the bit is in (0 for a homogeneous formation).
     pub layer: usize,
+    /// Changes of the model since the start (a layer change, a setpoint change): the outputs
+    /// keep one copy of the model per revision.
+    pub revision: u64,
     /// Whether events are stored in `log` (false: only counted, O(1) memory).
     pub keep_log: bool,
     /// Events counted so far (also when `keep_log` is false).
@@ -94,6 +97,7 @@ impl Drillstring {
             interfaces: Vec::new(),
             next_interface: 0,
             layer: 0,
+            revision: 0,
             keep_log: true,
             counts: EventCounts::default(),
             custom_law: None,
@@ -146,6 +150,7 @@ impl Drillstring {
         self.model.set_layer(&next.props);
         self.next_interface += 1;
         self.layer = next.layer;
+        self.revision += 1;
         self.note(ModelEvent::LayerChange {
             t,
             layer: next.layer,
@@ -199,6 +204,7 @@ impl Drillstring {
 
     /// Logs that a setpoint schedule has a kink at `t` (the integration stops there).
     pub fn note_setpoint(&mut self, t: f64) {
+        self.revision += 1;
         self.note(ModelEvent::Setpoint { t });
     }
 

@@ -74,7 +74,7 @@ pub use simulate::{
 };
 pub use simulator::{Drive, Recording, Simulator};
 pub use state::{to_internal, to_public, State, PUBLIC_NAMES};
-pub use summary::{RunSummary, Sample, Summary, SummaryAccumulator, STICK_SPEED};
+pub use summary::{Envelope, RunSummary, Sample, Summary, SummaryAccumulator, STICK_SPEED};
 
 /// Errors of the drillstring model.
 #[derive(Clone, Debug, Error, PartialEq)]

@@ -50,7 +50,7 @@ use super::sensor::{Measurement, Sensors, Timing};
 use super::simulate::{run_full, run_summary};
 use super::simulator::Drive;
 use super::state::{idx, State};
-use super::summary::{sample, RunSummary, Sample, SummaryAccumulator};
+use super::summary::{sample, Envelope, RunSummary, Sample, SummaryAccumulator};
 use super::{Controller, Formation, Model, ModelError, ModelOptions, Params};
 
 /// Number of model states (the first components of [`ObservedState`]).
@@ -639,7 +639,9 @@ pub fn simulate_observed_formation(
         let z = ObservedDrillstring::estimate(y);
         let x = ObservedDrillstring::model_state(y);
         let estimate = omega_d + z[zidx::BIT_SPEED];
-        sim.record_controlled(&s.inner, t, &x, s.voltage(&z), estimate)
+        let out = sample(&s.inner, t, &x, s.voltage(&z));
+        sim.record_estimated(&s.inner, &x, &out, estimate);
+        out
     });
     match result {
         Ok(stats) => sim.stats = stats,
@@ -673,7 +675,13 @@ pub fn simulate_observed_summary(
     let times = output_times(opts.t_end, opts.output_dt);
     let mut index = 0;
     let (sys, acc, result) = run_continuous(inner, observer, &times, &mut |s, t, y| {
-        let x = sample(&s.inner, t, &ObservedDrillstring::model_state(y));
+        let z = ObservedDrillstring::estimate(y);
+        let x = sample(
+            &s.inner,
+            t,
+            &ObservedDrillstring::model_state(y),
+            s.voltage(&z),
+        );
         on_sample(index, &x);
         index += 1;
         x
@@ -773,7 +781,7 @@ fn run_continuous(
     let mut sys = ObservedDrillstring::wrap(inner, *observer);
     let y0 = sys.initial_state();
     let iopts = opts.integrator_options::<N_OBSERVED>();
-    let mut acc = SummaryAccumulator::new(times.len());
+    let mut acc = SummaryAccumulator::new(times.len(), Envelope::of(&sys.inner.model));
     let result = integrate::solve(
         &mut sys,
         0.0,

@@ -8,7 +8,7 @@ use super::hybrid::{lateral_r, reported_mode, rhs_contact, Drillstring};
 use super::log::ModelEvent;
 use super::rhs::{accelerations, bit_forces};
 use super::state::{idx, to_public, State};
-use super::summary::{sample, top_torque, Sample, Summary};
+use super::summary::{top_torque, Sample, Summary};
 use super::{Model, ModelError};
 
 /// Derived signals at the output times.
@@ -20,8 +20,11 @@ pub struct Signals {
     pub tob: Vec<f64>,
     /// Top torque k_T (φ_rt − φ), N m.
     pub top_torque: Vec<f64>,
-    /// Motor voltage V_c, V.
+    /// Motor voltage V_c, V: the voltage the right-hand side used (a sampled law's held
+    /// voltage, a manual voltage, a continuous law at the sample's state).
     pub v_c: Vec<f64>,
+    /// The setpoint ω_d(t) in force, rad/s.
+    pub omega_d: Vec<f64>,
     /// Motor current I, A.
     pub current: Vec<f64>,
     /// Bit speed φ̇, rad/s.
@@ -49,6 +52,7 @@ impl Signals {
             tob: v(),
             top_torque: v(),
             v_c: v(),
+            omega_d: v(),
             current: v(),
             bit_speed: v(),
             table_speed: v(),
@@ -62,8 +66,9 @@ impl Signals {
 
 /// The result of [`simulate`](super::simulate()).
 ///
-/// While integrating, a run stores per output time only the internal state and the wall mode
-/// (and the controller's own outputs for the observer loop); the public polar states and the
+/// While integrating, a run stores per output time only the internal state, the wall mode, and
+/// the inputs the right-hand side used — the motor voltage V_c and the setpoint ω_d — (and the
+/// observer's estimate); the public polar states and the
 /// derived signals are computed from them on request ([`Simulation::states`],
 /// [`Simulation::signals`]), with the same expressions the run itself uses, so a caller pays
 /// for what it reads.
@@ -75,11 +80,14 @@ pub struct Simulation {
     pub y: Vec<State>,
     /// Hybrid wall mode at each output time (before any jump at that time).
     wall: Vec<SampleWall>,
-    /// The model in force from each sample index on (a new entry per formation layer).
+    /// The model in force from each sample index on (a new entry per formation layer and per
+    /// change of a setpoint, [`Drillstring::revision`]).
     models: Vec<ModelSpan>,
-    /// Motor voltage and estimated bit speed at `t` for a controller with its own states (the
-    /// observer loop); empty otherwise.
-    observed: Observed,
+    /// Motor voltage V_c and setpoint ω_d the right-hand side used at `t`.
+    inputs: Inputs,
+    /// Estimated bit speed at `t` for a controller that estimates it (an observer); empty
+    /// otherwise.
+    bit_speed_estimate: Vec<f64>,
     /// Event log in time order.
     pub events: Vec<ModelEvent>,
     /// Integrator statistics (zero if the integration failed).
@@ -125,19 +133,19 @@ impl SampleWall {
     }
 }
 
-/// The model (layer properties) in force from sample `from` on.
+/// The model (layer properties, setpoints) in force from sample `from` on.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct ModelSpan {
     from: usize,
-    layer: usize,
+    revision: u64,
     model: Model,
 }
 
-/// Controller outputs computed outside the model (the observer loop).
+/// The inputs of the right-hand side at each output time.
 #[derive(Clone, Debug, Default, PartialEq)]
-struct Observed {
+struct Inputs {
     v_c: Vec<f64>,
-    bit_speed_estimate: Vec<f64>,
+    omega_d: Vec<f64>,
 }
 
 impl Simulation {
@@ -148,41 +156,43 @@ impl Simulation {
             t: Vec::with_capacity(n),
             y: Vec::with_capacity(n),
             wall: Vec::with_capacity(n),
+            inputs: Inputs {
+                v_c: Vec::with_capacity(n),
+                omega_d: Vec::with_capacity(n),
+            },
             f_bar,
             ..Default::default()
         }
     }
 
-    /// Stores the output sample (t, y) of system `s` (its wall mode and, at a layer change,
-    /// its model).
-    pub(crate) fn record(&mut self, s: &Drillstring, t: f64, y: &State) {
-        if self.models.last().is_none_or(|m| m.layer != s.layer) {
+    /// Stores the output sample `x` of system `s` at state `y` (its wall mode, the inputs the
+    /// right-hand side used, and, when a layer or a setpoint changed, its model).
+    pub(crate) fn record(&mut self, s: &Drillstring, y: &State, x: &Sample) {
+        if self.models.last().is_none_or(|m| m.revision != s.revision) {
             self.models.push(ModelSpan {
                 from: self.t.len(),
-                layer: s.layer,
+                revision: s.revision,
                 model: s.model,
             });
         }
-        self.t.push(t);
+        self.t.push(x.t);
         self.y.push(*y);
         self.wall.push(SampleWall::of(s.wall));
+        self.inputs.v_c.push(x.v_c);
+        self.inputs.omega_d.push(x.omega_d);
     }
 
-    /// Stores the output sample (t, y) of a system that wraps `s` with a controller of its
-    /// own states (the observer loop), with that controller's motor voltage `v_c` and
-    /// bit-speed estimate, and returns the sample the summary uses.
-    pub fn record_controlled(
+    /// [`Simulation::record`] for a controller that estimates the bit speed (an observer),
+    /// with its estimate at the sample.
+    pub(crate) fn record_estimated(
         &mut self,
         s: &Drillstring,
-        t: f64,
         y: &State,
-        v_c: f64,
+        x: &Sample,
         bit_speed_estimate: f64,
-    ) -> Sample {
-        self.record(s, t, y);
-        self.observed.v_c.push(v_c);
-        self.observed.bit_speed_estimate.push(bit_speed_estimate);
-        sample(s, t, y)
+    ) {
+        self.record(s, y, x);
+        self.bit_speed_estimate.push(bit_speed_estimate);
     }
 
     /// The states in public order `[r, ṙ, θ, θ̇, φ, φ̇, φ_rt, φ̇_rt, I, x, ẋ]` at `t`
@@ -203,13 +213,7 @@ impl Simulation {
             for i in span.from..to {
                 let (t, y) = (self.t[i], &self.y[i]);
                 let contact = rhs_contact(m, self.wall[i].contact());
-                let v_c = match self.observed.v_c.get(i) {
-                    Some(&v) => v,
-                    None => {
-                        let sp = m.options.setpoints.at(&m.params, t);
-                        m.options.controller.voltage(&m.derived, &sp, y)
-                    }
-                };
+                let v_c = self.inputs.v_c[i];
                 // In free flight the wall force is zero and only the bit forces are needed.
                 let (wob, tob, f_r) = match contact {
                     WallContact::Free => {
@@ -225,6 +229,7 @@ impl Simulation {
                 g.tob.push(tob);
                 g.top_torque.push(top_torque(m, y));
                 g.v_c.push(v_c);
+                g.omega_d.push(self.inputs.omega_d[i]);
                 g.current.push(y[idx::CURRENT]);
                 g.bit_speed.push(y[idx::PHI_DOT]);
                 g.table_speed.push(y[idx::PHI_RT_DOT]);
@@ -233,8 +238,7 @@ impl Simulation {
                 g.contact_mode.push(reported_mode(m, contact, y).code());
             }
         }
-        g.bit_speed_estimate
-            .clone_from(&self.observed.bit_speed_estimate);
+        g.bit_speed_estimate.clone_from(&self.bit_speed_estimate);
         g
     }
 }

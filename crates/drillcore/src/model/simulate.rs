@@ -11,7 +11,7 @@ use super::outputs::Simulation;
 use super::rhs::accelerations;
 use super::simulator::{Drive, Recording, Simulator};
 use super::state::{idx, to_internal};
-use super::summary::{RunSummary, Sample, SummaryAccumulator};
+use super::summary::{Envelope, RunSummary, Sample, SummaryAccumulator};
 use super::{Model, ModelError, ModelOptions, Params};
 
 /// Runs the model: validates `params` and `opts` (an invalid configuration is an `Err`),
@@ -48,7 +48,8 @@ pub fn run_full(
         }
         Err((failure, f_bar)) => {
             let mut out = Simulation::with_capacity(0, f_bar);
-            out.summary = SummaryAccumulator::new(0).finish(&EventCounts::default());
+            out.summary =
+                SummaryAccumulator::new(0, Envelope::NONE).finish(&EventCounts::default());
             out.failure = Some(failure);
             Ok(out)
         }
@@ -125,7 +126,7 @@ pub(crate) fn start_summary(
 ) -> Result<Result<Simulator, RunSummary>, ModelError> {
     Ok(
         start(params, opts, formation, drive, Recording::Summary)?.map_err(|(failure, f_bar)| {
-            let acc = SummaryAccumulator::new(0);
+            let acc = SummaryAccumulator::new(0, Envelope::NONE);
             RunSummary {
                 summary: acc.finish(&EventCounts::default()),
                 stats: Stats::default(),

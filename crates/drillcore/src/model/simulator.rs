@@ -26,7 +26,7 @@ use super::outputs::{output_times, Simulation};
 use super::sensor::{is_whole_samples, Measurement, SensorBank, Sensors, SIGNALS};
 use super::setpoint::{Interpolation, Schedule};
 use super::state::{to_internal, to_public, State};
-use super::summary::{sample, RunSummary, Sample, Summary, SummaryAccumulator};
+use super::summary::{sample, Envelope, RunSummary, Sample, Summary, SummaryAccumulator};
 use super::{Controller, ModelError, ModelOptions, Params};
 
 /// What sets the motor voltage V_c of a [`Simulator`].
@@ -200,7 +200,7 @@ impl Simulator {
         };
         let mut out = Self {
             sim: Simulation::with_capacity(n_full, sys.model.f_bar),
-            acc: SummaryAccumulator::new(times.len()),
+            acc: SummaryAccumulator::new(times.len(), Envelope::of(&sys.model)),
             sys,
             run,
             sampler,
@@ -273,7 +273,8 @@ impl Simulator {
 
     /// The summary sample (bit speed, WOB, contact, …) at the current time.
     pub fn sample(&self) -> Sample {
-        sample(&self.sys, self.run.t(), self.run.y())
+        let (t, y) = (self.run.t(), self.run.y());
+        sample(&self.sys, t, y, self.sys.voltage(t, y))
     }
 
     /// The summary of the outputs so far.
@@ -555,14 +556,13 @@ impl Simulator {
             stop,
             &self.times[first..end],
             &mut |s: &Drillstring, t, y| {
+                // The voltage the right-hand side uses at (t, y): what the plant saw.
+                let x = sample(s, t, y, s.voltage(t, y));
                 match estimate {
-                    Some(e) => {
-                        sim.record_controlled(s, t, y, s.voltage(t, y), e);
-                    }
-                    None if full => sim.record(s, t, y),
+                    Some(e) => sim.record_estimated(s, y, &x, e),
+                    None if full => sim.record(s, y, &x),
                     None => {}
                 }
-                let x = sample(s, t, y);
                 acc.push(&x);
                 on_sample(index, &x);
                 index += 1;

@@ -40,11 +40,19 @@ pub struct Summary {
     pub max_table_speed_deviation: f64,
     /// Fraction of samples in sustained or compliant wall contact.
     pub wall_contact_fraction: f64,
+    /// Largest |V_c|, the motor voltage the right-hand side used, V.
+    pub peak_v_c: f64,
+    /// Largest |I|, A.
+    pub peak_current: f64,
+    /// Fraction of samples outside the drive's plausible [`Envelope`] (|I| above the stall
+    /// current or |V_c| above twice the open-loop voltage): a run with any such sample drove
+    /// its motor beyond what the model's drive can represent (docs/model.md, "Drive envelope").
+    pub out_of_range_fraction: f64,
 }
 
 impl Summary {
     /// The float metrics by name, in declaration order (the one list the bindings export).
-    pub fn floats(&self) -> [(&'static str, f64); 11] {
+    pub fn floats(&self) -> [(&'static str, f64); 14] {
         [
             ("peak_bit_speed", self.peak_bit_speed),
             ("min_bit_speed", self.min_bit_speed),
@@ -57,12 +65,15 @@ impl Summary {
             ("mean_bit_speed_last_half", self.mean_bit_speed_last_half),
             ("max_table_speed_deviation", self.max_table_speed_deviation),
             ("wall_contact_fraction", self.wall_contact_fraction),
+            ("peak_v_c", self.peak_v_c),
+            ("peak_current", self.peak_current),
+            ("out_of_range_fraction", self.out_of_range_fraction),
         ]
     }
 
     /// The SI unit of each metric, in the order of [`Summary::floats`] then
     /// [`Summary::counts`] (empty for fractions and counts).
-    pub const UNITS: [(&'static str, &'static str); 13] = [
+    pub const UNITS: [(&'static str, &'static str); 16] = [
         ("peak_bit_speed", "rad/s"),
         ("min_bit_speed", "rad/s"),
         ("stick_fraction", ""),
@@ -74,6 +85,9 @@ impl Summary {
         ("mean_bit_speed_last_half", "rad/s"),
         ("max_table_speed_deviation", "rad/s"),
         ("wall_contact_fraction", ""),
+        ("peak_v_c", "V"),
+        ("peak_current", "A"),
+        ("out_of_range_fraction", ""),
         ("n_impacts", ""),
         ("n_lift_offs", ""),
     ];
@@ -128,11 +142,11 @@ pub struct RunSummary {
 
 impl RunSummary {
     /// The float columns of a batch result: the summary's floats, `f_bar` and `t_reached`.
-    pub fn float_columns(&self) -> [(&'static str, f64); 13] {
+    pub fn float_columns(&self) -> [(&'static str, f64); 16] {
         let f = self.summary.floats();
         std::array::from_fn(|i| match i {
-            11 => ("f_bar", self.f_bar),
-            12 => ("t_reached", self.t_reached),
+            14 => ("f_bar", self.f_bar),
+            15 => ("t_reached", self.t_reached),
             _ => f[i],
         })
     }
@@ -177,12 +191,18 @@ pub struct Sample {
     pub contact_mode: u8,
     /// The setpoint ω_d(t), rad/s (the reference of the table-speed deviation).
     pub omega_d: f64,
+    /// Motor voltage V_c, V: the voltage the right-hand side used at (t, y).
+    pub v_c: f64,
+    /// Motor current I, A.
+    pub current: f64,
 }
 
-/// The summary sample at (t, y) without the full right-hand side: the WOB is Eq. 9 exactly as
-/// [`Simulation::signals`] computes it (same expressions, so bitwise equal).
+/// The summary sample at (t, y) with the motor voltage `v_c` the right-hand side used there,
+/// without the full right-hand side: the WOB is Eq. 9 exactly as
+/// [`Simulation::signals`](super::Simulation::signals) computes it (same expressions, so
+/// bitwise equal).
 #[inline]
-pub(crate) fn sample(s: &Drillstring, t: f64, y: &State) -> Sample {
+pub(crate) fn sample(s: &Drillstring, t: f64, y: &State, v_c: f64) -> Sample {
     let m = &s.model;
     let wob = wob_at(m, y, || libm::sin(y[idx::PHI]));
     let omega_d = m.options.setpoints.at(&m.params, t).omega_d;
@@ -196,6 +216,53 @@ pub(crate) fn sample(s: &Drillstring, t: f64, y: &State) -> Sample {
         lateral_r: lateral_r(y),
         axial: y[idx::AX],
         contact_mode: s.mode(y).code(),
+        v_c,
+        current: y[idx::CURRENT],
+    }
+}
+
+/// The plausible range of the drive state (docs/model.md, "Drive envelope"). The paper gives
+/// no ratings of its DC motor, so the envelope is written in terms of the run's own nominal
+/// operating point: the open-loop voltage V_o = K_m n ω_d at the largest ω_d of the run, the
+/// stall current V_o / R_m (the most a motor draws at its nominal voltage: more needs a
+/// voltage beyond V_o across R_m), and 2 V_o. Samples outside it are counted in
+/// [`Summary::out_of_range_fraction`]; they are reported, not limited (drive limits are model
+/// options of their own).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Envelope {
+    /// Largest plausible |I|, A.
+    pub current: f64,
+    /// Largest plausible |V_c|, V.
+    pub v_c: f64,
+}
+
+impl Envelope {
+    /// The envelope of `m`: at the largest ω_d of its parameters and schedule.
+    pub fn of(m: &Model) -> Self {
+        let omega_max = m
+            .options
+            .setpoints
+            .omega_d
+            .points()
+            .map(|(_, w)| w)
+            .fold(m.params.omega_d, f64::max);
+        let v_open = m.derived.n_k_m * omega_max;
+        Self {
+            current: v_open / m.params.r_m,
+            v_c: 2.0 * v_open,
+        }
+    }
+
+    /// No envelope (every sample inside).
+    pub const NONE: Envelope = Envelope {
+        current: f64::INFINITY,
+        v_c: f64::INFINITY,
+    };
+
+    /// Whether the sample is inside (a NaN is not).
+    #[inline]
+    fn holds(&self, s: &Sample) -> bool {
+        s.current.abs() <= self.current && s.v_c.abs() <= self.v_c
     }
 }
 
@@ -225,11 +292,16 @@ pub struct SummaryAccumulator {
     n_last: usize,
     max_table_dev: f64,
     n_wall: usize,
+    peak_v_c: f64,
+    peak_current: f64,
+    n_out: usize,
+    envelope: Envelope,
 }
 
 impl SummaryAccumulator {
-    /// An empty accumulator for a run with `n_planned` output times.
-    pub fn new(n_planned: usize) -> Self {
+    /// An empty accumulator for a run with `n_planned` output times, its samples checked
+    /// against `envelope`.
+    pub fn new(n_planned: usize, envelope: Envelope) -> Self {
         Self {
             half: n_planned / 2,
             n: 0,
@@ -246,6 +318,10 @@ impl SummaryAccumulator {
             n_last: 0,
             max_table_dev: 0.0,
             n_wall: 0,
+            peak_v_c: 0.0,
+            peak_current: 0.0,
+            n_out: 0,
+            envelope,
         }
     }
 
@@ -271,6 +347,10 @@ impl SummaryAccumulator {
         }
         self.max_table_dev = self.max_table_dev.max((s.table_speed - s.omega_d).abs());
         self.n_wall += usize::from(s.contact_mode != 0);
+        // NaN-propagating maxima: a non-finite voltage or current fails the run.
+        self.peak_v_c = nan_max(self.peak_v_c, s.v_c.abs());
+        self.peak_current = nan_max(self.peak_current, s.current.abs());
+        self.n_out += usize::from(!self.envelope.holds(s));
         self.n += 1;
     }
 
@@ -294,6 +374,9 @@ impl SummaryAccumulator {
                 mean_bit_speed_last_half: nan,
                 max_table_speed_deviation: nan,
                 wall_contact_fraction: nan,
+                peak_v_c: nan,
+                peak_current: nan,
+                out_of_range_fraction: nan,
             };
         }
         let nf = self.n as f64;
@@ -312,6 +395,49 @@ impl SummaryAccumulator {
             mean_bit_speed_last_half: self.sum_bit_speed_last / last,
             max_table_speed_deviation: self.max_table_dev,
             wall_contact_fraction: self.n_wall as f64 / nf,
+            peak_v_c: self.peak_v_c,
+            peak_current: self.peak_current,
+            out_of_range_fraction: self.n_out as f64 / nf,
         }
+    }
+}
+
+/// max(a, b) that is NaN if either is.
+#[inline]
+fn nan_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Interpolation, ModelOptions, Params, Schedule};
+
+    #[test]
+    fn the_envelope_is_the_stall_current_and_twice_the_open_loop_voltage() {
+        let p = Params::table1();
+        let m = Model::new(p, ModelOptions::default()).unwrap();
+        let e = Envelope::of(&m);
+        // docs/model.md, "Drive envelope": 50.1 kA and 1002 V at Table 1.
+        let v_open = p.k_m * p.n * p.omega_d;
+        assert_eq!(e.current, v_open / p.r_m);
+        assert_eq!((e.current / 100.0).round() * 100.0, 50_100.0);
+        assert_eq!(e.v_c.round(), 1002.0);
+        // A schedule up to a higher speed widens it.
+        let mut opts = ModelOptions::default();
+        opts.setpoints.omega_d = Schedule::new(
+            "omega_d",
+            &[(0.0, 2.0), (10.0, 20.0)],
+            Interpolation::Linear,
+            |x| x > 0.0,
+            "> 0",
+        )
+        .unwrap();
+        let fast = Envelope::of(&Model::new(p, opts).unwrap());
+        assert_eq!(fast.v_c, 2.0 * p.k_m * p.n * 20.0);
     }
 }
