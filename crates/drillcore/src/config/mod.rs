@@ -23,6 +23,8 @@
 //! How to add a parameter or an option: `docs/configuration.md`.
 
 pub mod schema;
+#[cfg(feature = "serde")]
+mod serde_impl;
 #[cfg(feature = "toml")]
 mod toml_file;
 mod value;

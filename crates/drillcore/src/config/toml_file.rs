@@ -1,5 +1,5 @@
 //! Reading a configuration from TOML text (cargo feature `toml`), through the same checks as
-//! every other way in ([`RunConfig::from_table`]).
+//! every other way in ([`RunConfig::from_table`]), and writing one ([`RunConfig::to_toml_string`]).
 
 use super::{ConfigError, RunConfig, Value};
 
@@ -33,6 +33,46 @@ impl RunConfig {
             e.message = format!("{}: {}", path.display(), e.message);
             e
         })
+    }
+
+    /// The configuration as TOML text: one table per section with the keys the configuration
+    /// uses ([`RunConfig::to_table`]), so [`RunConfig::from_toml_str`] reads back an identical
+    /// configuration.
+    ///
+    /// ```
+    /// use drillcore::config::{ControllerKind, RunConfig, Value};
+    ///
+    /// let mut cfg = RunConfig::paper(ControllerKind::Pi);
+    /// cfg.set("setpoint.omega_d", &Value::List(vec![
+    ///     Value::List(vec![Value::Real(0.0), Value::Real(2.0)]),
+    ///     Value::List(vec![Value::Real(10.0), Value::Real(11.6)]),
+    /// ])).unwrap();
+    /// let text = cfg.to_toml_string();
+    /// assert!(text.contains("[controller]") && text.contains("kind = \"pi\""));
+    /// assert_eq!(RunConfig::from_toml_str(&text).unwrap(), cfg);
+    /// ```
+    pub fn to_toml_string(&self) -> String {
+        let mut doc = toml::Table::new();
+        for (section, value) in self.to_table() {
+            doc.insert(section, to_toml(value));
+        }
+        doc.to_string()
+    }
+}
+
+/// A checked configuration value as TOML (the values of [`RunConfig::to_table`] are all
+/// representable: TOML has inf and nan too).
+fn to_toml(v: Value) -> toml::Value {
+    match v {
+        Value::Bool(b) => toml::Value::Boolean(b),
+        Value::Int(i) => toml::Value::Integer(i),
+        Value::Real(x) => toml::Value::Float(x),
+        Value::Text(s) => toml::Value::String(s),
+        Value::List(items) => toml::Value::Array(items.into_iter().map(to_toml).collect()),
+        Value::Table(entries) => {
+            toml::Value::Table(entries.into_iter().map(|(k, x)| (k, to_toml(x))).collect())
+        }
+        Value::Other { repr, .. } => toml::Value::String(repr),
     }
 }
 

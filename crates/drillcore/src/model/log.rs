@@ -2,6 +2,8 @@
 
 /// Collar/wall contact mode, as reported in outputs and the event log.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum ContactMode {
     /// No wall force (code 0).
     Free,
@@ -25,8 +27,11 @@ impl ContactMode {
     }
 }
 
-/// One entry of the event log.
+/// One entry of the event log (with the `serde` feature: tagged by `kind`, snake case, as
+/// the bindings' event tables name them).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case"))]
 pub enum ModelEvent {
     /// A collar/wall impact (Eqs. 15–17).
     Impact {
@@ -90,6 +95,7 @@ impl ModelEvent {
 
 /// Numbers of logged events by kind.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct EventCounts {
     /// Collar/wall impacts.
     pub impacts: usize,

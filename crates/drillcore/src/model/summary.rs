@@ -13,6 +13,7 @@ pub const STICK_SPEED: f64 = 0.1;
 
 /// Run summary, computed from the output samples.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Summary {
     /// Largest bit speed, rad/s.
     pub peak_bit_speed: f64,
