@@ -708,6 +708,15 @@ _EXTERNAL = {
         " each controller; write the probabilities of stick-slip, bit bounce and wall impact"
         " per point and their heat maps (see drillstring.safemap).",
     ),
+    "fmu": (
+        "drillstring.fmu",
+        "add_fmu_arguments",
+        "fmu_main",
+        "package the plant as an FMI 2.0 Co-Simulation FMU",
+        "Write an FMU (FMI 2.0 Co-Simulation) of the configuration: input the motor voltage"
+        " v_c, outputs the measurements, r and the event counters, parameters every plant key"
+        " with the configuration's values as start values (see docs/fmu.md).",
+    ),
 }
 
 
