@@ -13,6 +13,7 @@ nav:
   - Bring your own controller: controllers.md
   - Manoeuvres and sensors: manoeuvres.md
   - Reinforcement learning (Gymnasium): gym.md
+  - The plant as an FMU: fmu.md
   - Tutorials: notebooks.md
   - Studies and safe maps: studies.md
   - Limits and failure modes: limits.md

@@ -68,8 +68,12 @@ def model_description(config: Config, library: Path | None = None) -> str:
     """``modelDescription.xml`` of ``config``, written by the FMU library ``library``."""
     lib = _load(Path(library) if library is not None else default_library())
     fn = lib.drillcore_fmu_model_description
-    fn.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_size_t,
-                   ctypes.POINTER(ctypes.c_size_t)]  # fmt: skip
+    fn.argtypes = [
+        ctypes.c_char_p,
+        ctypes.c_char_p,
+        ctypes.c_size_t,
+        ctypes.POINTER(ctypes.c_size_t),
+    ]
     fn.restype = ctypes.c_int
     text = config.dumps().encode()
     length = ctypes.c_size_t(0)

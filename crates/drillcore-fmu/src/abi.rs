@@ -55,9 +55,8 @@ pub enum Status {
 }
 
 /// `fmi2CallbackLogger`: `(env, instanceName, status, category, message, ...)`, printf-style.
-pub type Logger = Option<
-    unsafe extern "C" fn(ComponentEnvironment, FmiString, c_int, FmiString, FmiString, ...),
->;
+pub type Logger =
+    Option<unsafe extern "C" fn(ComponentEnvironment, FmiString, c_int, FmiString, FmiString, ...)>;
 
 /// `fmi2CallbackFunctions` (the memory functions are not used: `canNotUseMemoryManagementFunctions`).
 #[repr(C)]

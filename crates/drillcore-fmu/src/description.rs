@@ -18,7 +18,9 @@ pub fn guid(config_toml: &str) -> String {
             .bytes()
             .chain([0])
             .chain(config_toml.bytes())
-            .fold(basis, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3))
+            .fold(basis, |h, b| {
+                (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
+            })
     };
     let (a, b) = (fnv(0xcbf2_9ce4_8422_2325), fnv(0x8422_2325_cbf2_9ce4));
     format!(
@@ -160,7 +162,12 @@ fn scalar_variable(x: &mut String, vr: usize, v: &Variable, cfg: &RunConfig) -> 
     }
     if let Role::Parameter(f) = v.role {
         if let drillcore::config::Kind::Count { lo, hi, .. } = f.kind {
-            let _ = write!(attrs, " min=\"{}\" max=\"{}\"", lo, hi.min(i32::MAX as usize));
+            let _ = write!(
+                attrs,
+                " min=\"{}\" max=\"{}\"",
+                lo,
+                hi.min(i32::MAX as usize)
+            );
         }
     }
     match start_value(v, cfg) {
@@ -233,7 +240,10 @@ mod tests {
             .nth(1)
             .unwrap();
         assert!(line.contains("start=\"123000.0\""), "{line}");
-        assert!(line.contains("unit=\"N\"") && line.contains("min=\"1000.0\""), "{line}");
+        assert!(
+            line.contains("unit=\"N\"") && line.contains("min=\"1000.0\""),
+            "{line}"
+        );
         assert!(xml.contains("name=\"v_c\""));
         // K_m n omega_d of Table 1: 6 * 7.2 * 11.6 V.
         assert!(xml.contains(&format!("start=\"{:?}\"", 6.0 * 7.2 * 11.6)));
@@ -241,6 +251,9 @@ mod tests {
 
     #[test]
     fn escapes_attributes() {
-        assert_eq!(escape("d_i (< d_o) & 'x'"), "d_i (&lt; d_o) &amp; &apos;x&apos;");
+        assert_eq!(
+            escape("d_i (< d_o) & 'x'"),
+            "d_i (&lt; d_o) &amp; &apos;x&apos;"
+        );
     }
 }

@@ -162,8 +162,12 @@ fn resource_dir(uri: &str) -> Result<PathBuf, String> {
 /// The packaged configuration of `resources/config.toml`, checked against the GUID.
 fn packaged_config(resources: &str, fmu_guid: &str) -> Result<RunConfig, String> {
     let file = resource_dir(resources)?.join(crate::CONFIG_RESOURCE);
-    let toml = std::fs::read_to_string(&file)
-        .map_err(|e| format!("cannot read the packaged configuration {}: {e}", file.display()))?;
+    let toml = std::fs::read_to_string(&file).map_err(|e| {
+        format!(
+            "cannot read the packaged configuration {}: {e}",
+            file.display()
+        )
+    })?;
     let expected = guid(&toml);
     if fmu_guid != expected {
         return Err(format!(
@@ -213,8 +217,13 @@ pub unsafe extern "C" fn fmi2Instantiate(
     let callbacks = unsafe { *functions };
     let result = catch_unwind(AssertUnwindSafe(|| {
         // SAFETY: per the contract.
-        let (name, guid, resources) =
-            unsafe { (text(instance_name), text(fmu_guid), text(fmu_resource_location)) };
+        let (name, guid, resources) = unsafe {
+            (
+                text(instance_name),
+                text(fmu_guid),
+                text(fmu_resource_location),
+            )
+        };
         let name = name.ok_or("fmi2Instantiate: instanceName is a null pointer")?;
         if fmu_type != CO_SIMULATION {
             return Err(format!(
@@ -225,7 +234,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let guid = guid.ok_or("fmi2Instantiate: fmuGUID is a null pointer")?;
         let resources =
             resources.ok_or("fmi2Instantiate: fmuResourceLocation is a null pointer")?;
-        let base = packaged_config(&resources, &guid).map_err(|e| format!("fmi2Instantiate: {e}"))?;
+        let base =
+            packaged_config(&resources, &guid).map_err(|e| format!("fmi2Instantiate: {e}"))?;
         Ok(Instance::new(&name, base, logging_on != FALSE))
     }));
     let message = match result {
@@ -464,7 +474,9 @@ fn no_strings(function: &str, nvr: usize) -> Result<(), String> {
 // Capabilities this FMU does not declare (modelDescription.xml): an error with the reason.
 
 fn unsupported(function: &str, capability: &str) -> Result<(), String> {
-    Err(format!("{function} is not supported: {capability} is false in modelDescription.xml"))
+    Err(format!(
+        "{function} is not supported: {capability} is false in modelDescription.xml"
+    ))
 }
 
 /// `fmi2GetFMUstate`: not supported (`canGetAndSetFMUstate="false"`).
@@ -473,7 +485,9 @@ fn unsupported(function: &str, capability: &str) -> Result<(), String> {
 /// `c` is any pointer.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: Component, _state: *mut FmuState) -> Status {
-    with_instance(c, |_| unsupported("fmi2GetFMUstate", "canGetAndSetFMUstate"))
+    with_instance(c, |_| {
+        unsupported("fmi2GetFMUstate", "canGetAndSetFMUstate")
+    })
 }
 
 /// `fmi2SetFMUstate`: not supported.
@@ -482,7 +496,9 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: Component, _state: *mut FmuState) ->
 /// `c` is any pointer.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: Component, _state: FmuState) -> Status {
-    with_instance(c, |_| unsupported("fmi2SetFMUstate", "canGetAndSetFMUstate"))
+    with_instance(c, |_| {
+        unsupported("fmi2SetFMUstate", "canGetAndSetFMUstate")
+    })
 }
 
 /// `fmi2FreeFMUstate`: not supported.
@@ -491,7 +507,9 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: Component, _state: FmuState) -> Stat
 /// `c` is any pointer.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: Component, _state: *mut FmuState) -> Status {
-    with_instance(c, |_| unsupported("fmi2FreeFMUstate", "canGetAndSetFMUstate"))
+    with_instance(c, |_| {
+        unsupported("fmi2FreeFMUstate", "canGetAndSetFMUstate")
+    })
 }
 
 /// `fmi2SerializedFMUstateSize`: not supported.
@@ -504,7 +522,9 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     _state: FmuState,
     _size: *mut usize,
 ) -> Status {
-    with_instance(c, |_| unsupported("fmi2SerializedFMUstateSize", "canSerializeFMUstate"))
+    with_instance(c, |_| {
+        unsupported("fmi2SerializedFMUstateSize", "canSerializeFMUstate")
+    })
 }
 
 /// `fmi2SerializeFMUstate`: not supported.
@@ -518,7 +538,9 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     _bytes: *mut Byte,
     _size: usize,
 ) -> Status {
-    with_instance(c, |_| unsupported("fmi2SerializeFMUstate", "canSerializeFMUstate"))
+    with_instance(c, |_| {
+        unsupported("fmi2SerializeFMUstate", "canSerializeFMUstate")
+    })
 }
 
 /// `fmi2DeSerializeFMUstate`: not supported.
@@ -532,7 +554,9 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     _size: usize,
     _state: *mut FmuState,
 ) -> Status {
-    with_instance(c, |_| unsupported("fmi2DeSerializeFMUstate", "canSerializeFMUstate"))
+    with_instance(c, |_| {
+        unsupported("fmi2DeSerializeFMUstate", "canSerializeFMUstate")
+    })
 }
 
 /// `fmi2GetDirectionalDerivative`: not supported.
@@ -550,7 +574,10 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     _dv_unknown: *mut Real,
 ) -> Status {
     with_instance(c, |_| {
-        unsupported("fmi2GetDirectionalDerivative", "providesDirectionalDerivative")
+        unsupported(
+            "fmi2GetDirectionalDerivative",
+            "providesDirectionalDerivative",
+        )
     })
 }
 
@@ -566,7 +593,9 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     _order: *const Integer,
     _value: *const Real,
 ) -> Status {
-    with_instance(c, |_| unsupported("fmi2SetRealInputDerivatives", "canInterpolateInputs"))
+    with_instance(c, |_| {
+        unsupported("fmi2SetRealInputDerivatives", "canInterpolateInputs")
+    })
 }
 
 /// `fmi2GetRealOutputDerivatives`: not supported (`maxOutputDerivativeOrder="0"`).
@@ -612,7 +641,9 @@ pub unsafe extern "C" fn fmi2DoStep(
 /// `c` is any pointer.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CancelStep(c: Component) -> Status {
-    with_instance(c, |_| unsupported("fmi2CancelStep", "canRunAsynchronuously"))
+    with_instance(c, |_| {
+        unsupported("fmi2CancelStep", "canRunAsynchronuously")
+    })
 }
 
 /// `fmi2GetStatus`: not available (`fmi2DoStep` never returns `fmi2Pending`).
@@ -634,7 +665,9 @@ pub unsafe extern "C" fn fmi2GetStatus(c: Component, _kind: c_int, _value: *mut 
 pub unsafe extern "C" fn fmi2GetRealStatus(c: Component, kind: c_int, value: *mut Real) -> Status {
     with_instance(c, |inst| {
         if kind != LAST_SUCCESSFUL_TIME {
-            return Err(format!("fmi2GetRealStatus: status kind {kind} has no real value"));
+            return Err(format!(
+                "fmi2GetRealStatus: status kind {kind} has no real value"
+            ));
         }
         // SAFETY: per the contract.
         let out = unsafe { slice_mut(value, 1, "fmi2GetRealStatus: value") }?;
@@ -653,7 +686,11 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(
     kind: c_int,
     _value: *mut Integer,
 ) -> Status {
-    with_instance(c, |_| Err(format!("fmi2GetIntegerStatus: status kind {kind} has no integer value")))
+    with_instance(c, |_| {
+        Err(format!(
+            "fmi2GetIntegerStatus: status kind {kind} has no integer value"
+        ))
+    })
 }
 
 /// `fmi2GetBooleanStatus(fmi2Terminated)`: false (the plant never asks to stop).
@@ -668,11 +705,17 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
 ) -> Status {
     with_instance(c, |inst| {
         if kind != TERMINATED {
-            return Err(format!("fmi2GetBooleanStatus: status kind {kind} has no boolean value"));
+            return Err(format!(
+                "fmi2GetBooleanStatus: status kind {kind} has no boolean value"
+            ));
         }
         // SAFETY: per the contract.
         let out = unsafe { slice_mut(value, 1, "fmi2GetBooleanStatus: value") }?;
-        out[0] = if inst.mode() == Mode::Terminated { TRUE } else { FALSE };
+        out[0] = if inst.mode() == Mode::Terminated {
+            TRUE
+        } else {
+            FALSE
+        };
         Ok(())
     })
 }
@@ -687,7 +730,11 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
     kind: c_int,
     _value: *mut FmiString,
 ) -> Status {
-    with_instance(c, |_| Err(format!("fmi2GetStringStatus: status kind {kind} has no string value")))
+    with_instance(c, |_| {
+        Err(format!(
+            "fmi2GetStringStatus: status kind {kind} has no string value"
+        ))
+    })
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -714,7 +761,12 @@ pub unsafe extern "C" fn drillcore_fmu_model_description(
         let cfg = RunConfig::from_toml_str(&toml).map_err(|e| e.message)?;
         model_description(&cfg, &toml)
     }))
-    .unwrap_or_else(|p| Err(format!("internal error (please report): {}", panic_text(&*p))));
+    .unwrap_or_else(|p| {
+        Err(format!(
+            "internal error (please report): {}",
+            panic_text(&*p)
+        ))
+    });
     let (code, bytes) = match result {
         Ok(xml) => (0, xml.into_bytes()),
         Err(message) => (1, message.into_bytes()),
@@ -740,8 +792,14 @@ mod tests {
 
     #[test]
     fn resource_uris() {
-        assert_eq!(resource_dir("file:///tmp/a%20b/resources").unwrap(), PathBuf::from("/tmp/a b/resources"));
-        assert_eq!(resource_dir("file://localhost/x").unwrap(), PathBuf::from("/x"));
+        assert_eq!(
+            resource_dir("file:///tmp/a%20b/resources").unwrap(),
+            PathBuf::from("/tmp/a b/resources")
+        );
+        assert_eq!(
+            resource_dir("file://localhost/x").unwrap(),
+            PathBuf::from("/x")
+        );
         assert_eq!(resource_dir("file:/x").unwrap(), PathBuf::from("/x"));
         assert!(resource_dir("http://x").is_err());
     }
@@ -752,11 +810,23 @@ mod tests {
         let c = &mut dangling as *mut u8 as Component;
         // SAFETY: any pointer is allowed: it is checked against the registry.
         unsafe {
-            assert_eq!(fmi2DoStep(std::ptr::null_mut(), 0.0, 1e-3, 0), Status::Error);
+            assert_eq!(
+                fmi2DoStep(std::ptr::null_mut(), 0.0, 1e-3, 0),
+                Status::Error
+            );
             assert_eq!(fmi2DoStep(c, 0.0, 1e-3, 0), Status::Error);
             assert_eq!(fmi2EnterInitializationMode(c), Status::Error);
             fmi2FreeInstance(c);
-            assert!(fmi2Instantiate(std::ptr::null(), 1, std::ptr::null(), std::ptr::null(), std::ptr::null(), 0, 0).is_null());
+            assert!(fmi2Instantiate(
+                std::ptr::null(),
+                1,
+                std::ptr::null(),
+                std::ptr::null(),
+                std::ptr::null(),
+                0,
+                0
+            )
+            .is_null());
         }
     }
 }

@@ -13,7 +13,10 @@ use crate::variables::{variable, variables, BaseType, Output, Role, Variable};
 
 /// The log categories of `modelDescription.xml` (name, meaning).
 pub const LOG_CATEGORIES: [(&str, &str); 2] = [
-    ("logStatusError", "errors: rejected parameters, wrong call order, failed steps"),
+    (
+        "logStatusError",
+        "errors: rejected parameters, wrong call order, failed steps",
+    ),
     ("logStatusWarning", "warnings"),
 ];
 
@@ -110,7 +113,9 @@ impl Instance {
     pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Outcome {
         self.require("fmi2SetupExperiment", &[Mode::Instantiated])?;
         if !start.is_finite() {
-            return Err(format!("fmi2SetupExperiment: startTime = {start} must be finite"));
+            return Err(format!(
+                "fmi2SetupExperiment: startTime = {start} must be finite"
+            ));
         }
         if let Some(s) = stop {
             if !(s.is_finite() && s > start) {
@@ -168,8 +173,12 @@ impl Instance {
         }
         if let Some(stop) = self.stop_time {
             let t_end = stop - self.start_time;
-            cfg.set("run.t_end", &Value::Real(t_end))
-                .map_err(|e| format!("the stop time {stop} s (startTime {} s): {}", self.start_time, e.message))?;
+            cfg.set("run.t_end", &Value::Real(t_end)).map_err(|e| {
+                format!(
+                    "the stop time {stop} s (startTime {} s): {}",
+                    self.start_time, e.message
+                )
+            })?;
         }
         cfg.validate().map_err(|e| e.message)?;
         Ok(cfg)
@@ -293,7 +302,10 @@ impl Instance {
                 }
             }
             Role::Output(_) => {
-                return Err(format!("{function}: {} is an output and cannot be set", v.name));
+                return Err(format!(
+                    "{function}: {} is an output and cannot be set",
+                    v.name
+                ));
             }
         }
         self.values[vr as usize] = value;
@@ -307,7 +319,12 @@ impl Instance {
 
     /// `fmi2SetInteger` of one variable.
     pub fn set_integer(&mut self, vr: u32, n: i32) -> Outcome {
-        self.set("fmi2SetInteger", vr, BaseType::Integer, Value::Int(n.into()))
+        self.set(
+            "fmi2SetInteger",
+            vr,
+            BaseType::Integer,
+            Value::Int(n.into()),
+        )
     }
 
     /// `fmi2SetBoolean` of one variable.
@@ -321,10 +338,15 @@ impl Instance {
         self.require("fmi2DoStep", &[Mode::StepComplete])?;
         let start = self.start_time;
         let v_c = self.voltage();
-        let sim = self.sim.as_mut().expect("built at fmi2ExitInitializationMode");
+        let sim = self
+            .sim
+            .as_mut()
+            .expect("built at fmi2ExitInitializationMode");
         let now = start + sim.t();
         if !(h.is_finite() && h > 0.0) {
-            return Err(format!("fmi2DoStep: communicationStepSize = {h} must be > 0 and finite"));
+            return Err(format!(
+                "fmi2DoStep: communicationStepSize = {h} must be > 0 and finite"
+            ));
         }
         if !(t.is_finite() && (t - now).abs() <= 1e-9 * now.abs().max(1.0)) {
             return Err(format!(
@@ -335,7 +357,8 @@ impl Instance {
             sim.set_voltage(v_c).map_err(|e| e.to_string())?;
             self.applied = v_c;
         }
-        sim.advance_to(t + h - start).map_err(|e| format!("fmi2DoStep from t = {t} s: {e}"))
+        sim.advance_to(t + h - start)
+            .map_err(|e| format!("fmi2DoStep from t = {t} s: {e}"))
     }
 
     /// `fmi2GetRealStatus(fmi2LastSuccessfulTime)`: the time the plant has reached.
@@ -425,14 +448,20 @@ mod tests {
         inst.set_real(vr("model.friction_arm"), 0.1).unwrap();
         inst.enter_initialization().unwrap();
         let err = inst.exit_initialization().unwrap_err();
-        assert!(err.contains("friction_arm") && err.contains("'arm'"), "{err}");
+        assert!(
+            err.contains("friction_arm") && err.contains("'arm'"),
+            "{err}"
+        );
     }
 
     #[test]
     fn wrong_call_order_is_an_error() {
         let mut inst = short();
         let err = inst.do_step(0.0, 1e-3).unwrap_err();
-        assert!(err.contains("fmi2DoStep") && err.contains("instantiated"), "{err}");
+        assert!(
+            err.contains("fmi2DoStep") && err.contains("instantiated"),
+            "{err}"
+        );
         assert!(inst.exit_initialization().is_err());
         assert!(inst.get_real(vr("wob")).is_err());
         inst.enter_initialization().unwrap();
@@ -441,8 +470,14 @@ mod tests {
         inst.exit_initialization().unwrap();
         let err = inst.set_real(vr("params.f_0"), 1.2e5).unwrap_err();
         assert!(err.contains("params.f_0") && err.contains("fixed"), "{err}");
-        assert!(inst.set_real(vr("wob"), 1.0).unwrap_err().contains("output"));
-        assert!(inst.set_real(vr("v_c"), f64::INFINITY).unwrap_err().contains("finite"));
+        assert!(inst
+            .set_real(vr("wob"), 1.0)
+            .unwrap_err()
+            .contains("output"));
+        assert!(inst
+            .set_real(vr("v_c"), f64::INFINITY)
+            .unwrap_err()
+            .contains("finite"));
         assert!(inst.get_real(9999).unwrap_err().contains("9999"));
         assert!(inst.get_integer(vr("wob")).unwrap_err().contains("Real"));
         let err = inst.do_step(0.5, 1e-3).unwrap_err();

@@ -238,7 +238,10 @@ mod tests {
         assert!(params.contains(&"solver.max_steps"));
         assert!(params.contains(&"model.bit_contact"));
         assert!(!params.iter().any(|k| k.starts_with("controller.")));
-        assert!(!params.contains(&"wall.model"), "a choice is not a parameter");
+        assert!(
+            !params.contains(&"wall.model"),
+            "a choice is not a parameter"
+        );
         let n = FIELDS.iter().filter(|f| is_parameter(f)).count();
         assert_eq!(params.len(), n);
         let mut names: Vec<&str> = variables().iter().map(|v| v.name).collect();
