@@ -9,6 +9,7 @@ with the command that builds it."""
 from __future__ import annotations
 
 import ctypes
+import json
 import math
 import re
 import zipfile
@@ -24,6 +25,7 @@ from drillstring.config import loads
 from drillstring.fmu import LIBRARY_ENV, build_fmu, default_library
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from repo_scripts import load_script
 
 fmpy = pytest.importorskip("fmpy", reason="FMPy (the test extra) is not installed")
 from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
@@ -544,6 +546,18 @@ def test_docs_snippet_runs(tmp_path, library, monkeypatch):
     late = closed_loop[:, 0] > 2.0
     open_late = open_loop["bit_speed"][open_loop["time"] > 2.0]
     assert np.ptp(closed_loop[late, 1]) < np.ptp(open_late)
+
+
+def test_the_docs_quote_the_fmu_benchmark():
+    bench = load_script("benches/bench_fmu.py")
+    root = Path(__file__).resolve().parents[1]
+    blocks = bench._BLOCK.findall((root / "docs" / "fmu.md").read_text())
+    assert len(blocks) == 1
+    data = json.loads((root / "docs" / "figures" / "fmu.json").read_text())
+    assert blocks[0][1] == bench.render(data), (
+        "docs/fmu.md does not quote docs/figures/fmu.json; rerun `python benches/bench_fmu.py"
+        " --from-json docs/figures/fmu.json --write-docs`"
+    )
 
 
 # --- the command --------------------------------------------------------------------------------
