@@ -195,6 +195,28 @@ def test_open_loop_fmu_equals_simulate(tmp_path, library):
         assert tight[k] < loose[k] / 100, (k, tight[k], loose[k])
 
 
+def test_a_parameter_set_by_the_master_is_the_plants(paper_fmu):
+    """A start value set by the master (FMPy's start_values) is the plant's: the FMU of the
+    paper case with params.f_0 = 120 kN and run.r0 = 2 mm equals
+    ds.simulate of that configuration (to the integrator's tolerance), not the packaged
+    case."""
+    t_end = 0.5
+    changes = {"params.f_0": 120e3, "run.r0": 2e-3}
+    res = simulate_fmu(
+        str(paper_fmu),
+        stop_time=t_end,
+        step_size=1e-3,
+        output_interval=1e-3,
+        start_values=changes,
+        output=["wob", "r"],
+    )
+    want = ds.simulate(ds.Config.paper("open_loop").replace({**changes, "run.t_end": t_end}))
+    base = ds.simulate(ds.Config.paper("open_loop").replace({"run.t_end": t_end}))
+    for k in ("wob", "r"):
+        assert _relative(res[k], want[k]) < 1e-5, k
+        assert _relative(res[k], base[k]) > 1e-2, k
+
+
 def _eq21(cfg: ds.Config):
     """Eq. 21 with the Table 1 gains on the measurements: the twist phi - phi_rt from the top
     torque, the reference angle omega_d t; every call logged."""
