@@ -129,3 +129,32 @@ def test_figure_has_one_line_per_run(table1):
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert labels == list(table1.results)
     assert fig.get_suptitle().startswith("Controller comparison, ω_d = 11.6 rad/s, F_0 = 100 kN")
+
+
+# --- issue 21: what a comparison reports is what ran ------------------------------------------
+
+
+def test_the_voltage_deviation_is_from_the_scheduled_open_loop_voltage():
+    # An open loop on a start-up ramp applies V_c = K_m n omega_d(t) exactly: no deviation
+    # from the open-loop voltage of its own setpoint (main: against the constant params.omega_d,
+    # K_m n (11.6 - 2) = 415 V).
+    ramp = ds.Config.paper("open_loop").replace(
+        {"setpoint.omega_d": [[0.0, 2.0], [10.0, 11.6]], "run.t_end": 12.0}
+    )
+    df = compare.run_configs({"ramp": ramp}).table
+    p = ramp.params
+    assert df.loc["ramp", "peak_v_c_deviation"] <= 1e-9 * p.k_m * p.n * p.omega_d
+    res = ds.simulate(ramp)
+    np.testing.assert_allclose(
+        res["v_c"], p.k_m * p.n * ramp.setpoint.at("omega_d", res.t, p.omega_d), rtol=1e-12
+    )
+
+
+def test_every_controller_of_a_sampled_base_is_sampled_on_its_sensors():
+    base = ds.Config.paper("lqr").replace(
+        {"controller.period": 0.01, "sensors.table_speed_noise": 0.05, "sensors.seed": 2}
+    )
+    configs = compare.controller_configs(base, t_end=1.0)
+    assert [c.controller.kind for c in configs.values()] == list(compare.CONTROLLERS)
+    for cfg in configs.values():  # main: a ConfigError blaming sensors.table_speed_noise
+        assert cfg.controller.period == 0.01 and cfg.sensors == base.sensors

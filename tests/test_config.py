@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import math
 from pathlib import Path
@@ -324,3 +325,75 @@ def test_replace_takes_dotted_keys_and_checks_them_in_the_core():
     assert info.value.field == "params.f_0"
     with pytest.raises(ConfigError, match="unknown key 'run.tend'"):
         cfg.replace({"run.tend": 5.0})
+
+
+# --- changing the controller kind (issue 21, item 3) ------------------------------------------
+
+#: A sampled LQR on real sensors, with every gain it uses set away from its default.
+SAMPLED = {
+    "controller.kind": "lqr",
+    "controller.gains": [-25.0, 12.0, 2.0, 6.0, 0.02],
+    "controller.period": 0.01,
+    "sensors.table_speed_noise": 0.05,
+    "sensors.current_delay": 0.02,
+    "sensors.seed": 3,
+}
+
+
+def _used_by(name: str) -> tuple[str, ...]:
+    row = next(r for r in FIELDS if r["section"] == "controller" and r["name"] == name)
+    return CONTROLLER_KINDS if row["used_by"] is None else ast.literal_eval(row["used_by"])
+
+
+@pytest.mark.parametrize("old", CONTROLLER_KINDS)
+@pytest.mark.parametrize("new", CONTROLLER_KINDS)
+def test_changing_the_kind_keeps_the_period_the_sensors_and_the_gains_it_uses(old, new):
+    gains = {"gains": [-25.0, 12.0, 2.0, 6.0, 0.02], "kp": 71.0, "ki": 23.0, "kt": 0.07}
+    start = Config.paper().replace(
+        {"controller.kind": old, "controller.period": 0.01, "sensors.table_speed_noise": 0.05,
+         "sensors.current_delay": 0.02, "sensors.seed": 3}
+        | {f"controller.{k}": v for k, v in gains.items() if old in _used_by(k)}
+    )  # fmt: skip
+    changed = start.replace({"controller.kind": new})
+    assert changed.controller.kind == new
+    assert changed.controller.period == 0.01  # main: reset to 0 (a continuous law)
+    assert changed.sensors == start.sensors and changed.params == start.params
+    defaults = ControllerConfig(kind=new)
+    for name, value in gains.items():
+        got = getattr(changed.controller, name)
+        if new not in _used_by(name):
+            assert got is None, name  # dropped: the new kind does not use it
+        elif old in _used_by(name):
+            assert got == (tuple(value) if isinstance(value, list) else value), name  # kept
+        else:
+            assert got == getattr(defaults, name), name  # the new kind's default
+
+
+def test_changing_the_kind_of_a_sampled_loop_does_not_blame_the_sensors():
+    # main: "sensors.table_speed_noise ... controller.period = 0" after the period was reset
+    cfg = Config.paper().replace(SAMPLED)
+    pi = cfg.replace({"controller.kind": "pi", "controller.kp": 80.0})
+    assert (pi.controller.period, pi.controller.kp, pi.controller.ki) == (0.01, 80.0, 20.0)
+    assert pi.controller.gains is None
+    with pytest.raises(ConfigError) as info:  # a gain given explicitly is set, and checked
+        cfg.replace({"controller.kind": "pi", "controller.kt": 0.1})
+    assert info.value.field == "controller.kt"
+
+
+def test_the_documented_table_of_kept_and_dropped_keys_is_the_schemas():
+    from drillstring.config import kind_keys
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "configuration.md").read_text()
+    table = text.split("<!-- kind-keys:begin -->")[1].split("<!-- kind-keys:end -->")[0]
+    rows = [line.split("|")[1:4] for line in table.strip().splitlines()[2:]]
+    documented = {
+        kind.strip(" `"): ({k.strip(" `") for k in keeps.split(",")},
+                           {k.strip(" `") for k in drops.split(",")})
+        for kind, keeps, drops in rows
+    }  # fmt: skip
+    assert set(documented) == set(CONTROLLER_KINDS)
+    for kind, (keeps, drops) in documented.items():
+        used, unused = kind_keys(kind)
+        assert keeps == set(used) - {"kind"} and drops == set(unused), kind
+        assert all(kind in _used_by(k) for k in keeps)
+        assert not any(kind in _used_by(k) for k in drops)

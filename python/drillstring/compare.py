@@ -33,7 +33,7 @@ except ImportError as exc:
     raise missing_extra(exc, "study", "drillstring.compare") from exc
 
 from . import _schema
-from .config import CONTROLLER_KINDS, Config, ControllerConfig, RunConfig
+from .config import CONTROLLER_KINDS, Config, RunConfig
 from .display import setpoint_label
 from .errors import ConfigError
 from .plot import InlineFigure, compare_figure, controller_label
@@ -118,10 +118,13 @@ def controller_configs(
     kinds: Iterable[str] = CONTROLLERS,
     t_end: float | None = None,
 ) -> dict[str, Config]:
-    """``base`` (default: Table 1) with each controller kind at its default gains, by label.
+    """``base`` (default: Table 1) with each controller kind, by label.
 
-    ``lqr`` / ``lqr_observer`` use the Table 1 gains (or ``base``'s gains if ``base`` is itself
-    an LQR case); ``pi`` and ``torque_feedback`` their defaults in :mod:`drillstring.config`.
+    The kind changes as in :meth:`Config.replace <drillstring.config.Config.replace>`: the
+    base's gains where the kind uses them (``base``'s ``gains`` for ``lqr`` / ``lqr_observer``
+    if it is itself an LQR case, ...), else the kind's defaults (Table 1 for the LQR, those of
+    :mod:`drillstring.config` for ``pi`` and ``torque_feedback``); the base's
+    ``controller.period`` and ``[sensors]`` stay, so a sampled base compares sampled laws.
     """
     base = base if base is not None else Config.paper()
     out = {}
@@ -133,8 +136,7 @@ def controller_configs(
                 value=kind,
                 allowed=f"one of {CONTROLLER_KINDS}",
             )
-        gains = base.controller.gains if kind in ("lqr", "lqr_observer") else None
-        cfg = dataclasses.replace(base, controller=ControllerConfig(kind=kind, gains=gains))
+        cfg = base.replace({"controller.kind": kind})
         if t_end is not None:
             cfg = dataclasses.replace(cfg, run=_with_t_end(cfg.run, t_end))
         out[controller_label(cfg)] = cfg

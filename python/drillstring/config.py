@@ -45,6 +45,7 @@ Controller laws (all are Eq. 21 with kind-specific gains; ``z`` as in :mod:`dril
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import difflib
 from collections.abc import Mapping
@@ -86,6 +87,7 @@ __all__ = [
     "WALL_MODELS",
     "load",
     "loads",
+    "kind_keys",
     "preset",
 ]
 
@@ -108,6 +110,25 @@ SIGNALS: tuple[str, ...] = tuple(
         if r["section"] == "sensors" and r["name"].endswith("_period")
     )
 )
+
+def kind_keys(kind: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The ``[controller]`` keys that controller ``kind`` uses and those it does not, by the
+    schema's ``used_by`` (a key without one, such as ``period``, is used by every kind):
+    what :meth:`Config.replace` keeps and drops when the kind changes to ``kind``.
+
+    >>> kind_keys("pi")
+    (('kind', 'kp', 'ki', 'period'), ('gains', 'kt'))
+    """
+    _check_choice("controller.kind", kind, CONTROLLER_KINDS)
+    used, unused = [], []
+    for row in FIELDS:
+        if row["section"] == "controller":
+            users = row["used_by"]
+            (used if users is None or kind in ast.literal_eval(users) else unused).append(
+                row["name"]
+            )
+    return tuple(used), tuple(unused)
+
 
 #: Default gains of the industry baselines (checked stable on the reduced model in the tests).
 PI_DEFAULTS = {"kp": _schema_row("controller", "kp")["default"],
@@ -371,7 +392,19 @@ class Config:
         """A copy with the dotted keys of ``changes`` set (``{"params.f_0": 150e3,
         "controller.kind": "lqr"}``; a bare parameter name such as ``"f_0"`` means
         ``params.f_0``), checked by the core like any configuration. The same keys name the
-        sweeps and distributions of a study (:mod:`drillstring.study`)."""
+        sweeps and distributions of a study (:mod:`drillstring.study`).
+
+        Changing ``controller.kind`` keeps every ``[controller]`` key that the new kind also
+        uses (``period`` always; ``gains``, ``kp``, ``ki``, ``kt`` where the schema's
+        ``used_by`` lists the new kind) and drops only the gains it does not use
+        (:func:`kind_keys` says which; ``docs/configuration.md`` has the table), so a sampled
+        controller stays sampled on the same ``[sensors]``. A key given in ``changes`` is
+        always set: a gain the new kind does not use is then an error naming it.
+
+        >>> Config.paper("lqr").replace({"controller.period": 0.01}).replace(
+        ...     {"controller.kind": "pi"}).controller.period
+        0.01
+        """
         if not isinstance(changes, Mapping):
             raise ConfigTypeError(
                 f"replace() takes a mapping of dotted keys, got {type(changes).__name__}",
@@ -382,13 +415,12 @@ class Config:
             dotted = str(key) if "." in str(key) else f"params.{key}"
             section, _, name = dotted.partition(".")
             nested.setdefault(section, {})[name] = value
-        if "controller" in {str(k).partition(".")[0] for k in changes}:
-            # gains of the old kind would not be used by the new one
-            kind = nested["controller"].get("kind")
+        kind = nested.get("controller", {}).get("kind")
+        if kind != self.controller.kind and kind in CONTROLLER_KINDS:
             given = {k.partition(".")[2] for k in map(str, changes) if k.startswith("controller.")}
-            if kind != self.controller.kind:
-                nested["controller"] = {k: v for k, v in nested["controller"].items()
-                                        if k == "kind" or k in given}  # fmt: skip
+            kept, _ = kind_keys(kind)
+            nested["controller"] = {k: v for k, v in nested["controller"].items()
+                                    if k in kept or k in given}  # fmt: skip
         return Config.from_dict(nested)
 
     # --- presets -----------------------------------------------------------------------------
