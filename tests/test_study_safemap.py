@@ -178,3 +178,26 @@ def test_study_main_runs_and_resumes(tmp_path, capsys):
     spec_path.write_text(spec_path.read_text().replace("seed = 1", "seed = 2"))
     assert study_main(args) == 2
     assert "holds a different study" in capsys.readouterr().err
+
+
+# --- issue 21: every controller of a map runs as the base samples it ---------------------------
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.05])
+def test_each_controller_of_a_sampled_base_keeps_its_period_and_sensors(noise):
+    from drillstring.config import Config
+
+    base = Config.paper("lqr").replace(
+        {"controller.period": 0.01, "controller.gains": [-25.0, 12.0, 2.0, 6.0, 0.02],
+         "sensors.table_speed_noise": noise, "sensors.current_delay": 0.02,
+         "run.t_end": 0.5, "run.dt": 0.01}
+    )  # fmt: skip
+    # main: with noise a ConfigError blaming the sensors; without, every study continuous
+    spec = SafeMap(base=base, omega_d=[11.6], f_0=[1e5], cases_per_point=1, seed=1,
+                   controllers=("open_loop", "lqr", "pi"))  # fmt: skip
+    for kind in spec.controllers:
+        cfg = spec.study(kind).base
+        assert cfg.controller.kind == kind and cfg.controller.period == 0.01, kind
+        assert cfg.sensors == base.sensors
+    assert spec.study("lqr").base.controller.gains == (-25.0, 12.0, 2.0, 6.0, 0.02)
+    assert spec.study("pi").base.controller.kp == 50.0  # the kind's default

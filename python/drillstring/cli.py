@@ -24,11 +24,12 @@ import dataclasses
 import json
 import math
 import os
+import re
 import sys
 import tempfile
 import time
 import traceback
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -117,10 +118,32 @@ def _config(arg: str) -> Config:
     return load(path)  # refuses directories, FIFOs, devices, bad bytes (tomlio)
 
 
+#: ``scheme:/`` at the start of a path: a URL (``s3://bucket/x``; ``Path`` folds the ``//``).
+#: Two letters at least, so that a drive letter (``C:/``) is not one.
+_URL = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]+:/")
+
+
+def reject_url(path: str | Path, option: str) -> None:
+    """Refuse an output path that is a URL (``s3://bucket/x``, ``file:///tmp/x``): outputs go
+    to local files only, and ``Path`` would silently make a local directory ``s3:/bucket/x``
+    of it. Raises :class:`ConfigError` naming ``option``."""
+    match = _URL.match(str(path))
+    if match:
+        scheme = match.group(0).split(":")[0]
+        raise ConfigError(
+            f"{option} {shorten(str(path))!r} is a URL ({scheme}://...): outputs are written to"
+            " local paths only (object stores are not supported); give a local path",
+            field=option,
+            value=str(path),
+            allowed="a local file system path",
+        )
+
+
 def output_dir(path: str | Path, option: str) -> Path:
     """Create directory ``path`` (an output argument such as ``--out``) if needed and check
     that a file can be written in it, before any computation. Raises :class:`ConfigError`
-    naming ``option``."""
+    naming ``option`` (a URL, :func:`reject_url`, too)."""
+    reject_url(path, option)
     path = Path(path)
     shown = shorten(str(path))
     try:
@@ -151,7 +174,9 @@ def _is_dir(path: Path) -> bool:
 
 def output_file(path: str | Path, option: str) -> Path:
     """Check that file ``path`` can be written (its directory is created), before any
-    computation; raises :class:`ConfigError` naming ``option``."""
+    computation; raises :class:`ConfigError` naming ``option`` (a URL, :func:`reject_url`,
+    too)."""
+    reject_url(path, option)
     path = Path(path)
     if _is_dir(path):
         raise ConfigError(
@@ -315,17 +340,18 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.json:
         print(
             json.dumps(
-                {
-                    "config": args.config,
-                    "ok": res.ok,
-                    "failure": res.failure,
-                    "summary": {
-                        k: _jsonable(row[k]) for k in (*METRIC_UNITS, "stick_slip", "bit_bounce")
-                    },
-                    "stats": {k: _jsonable(v) for k, v in res.stats.items()},
-                    "elapsed_s": elapsed,
-                },
+                _jsonable(
+                    {
+                        "config": args.config,
+                        "ok": res.ok,
+                        "failure": res.failure,
+                        "summary": {k: row[k] for k in (*METRIC_UNITS, "stick_slip", "bit_bounce")},
+                        "stats": dict(res.stats),
+                        "elapsed_s": elapsed,
+                    }
+                ),
                 indent=2,
+                allow_nan=False,  # strict JSON: NaN and infinities are null (_jsonable)
             )
         )
     else:
@@ -358,12 +384,19 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _jsonable(value: Any) -> Any:
+    """``value`` as strict JSON data (RFC 8259 has no NaN or infinity): numpy scalars as
+    Python ones, a number that is not finite (NaN: undefined, e.g. a metric of a run without
+    samples; +-inf) as ``None`` (null), tables and lists element by element."""
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
     if isinstance(value, (np.bool_, bool)):
         return bool(value)
     if isinstance(value, (np.integer,)):
         return int(value)
     if isinstance(value, (float, np.floating)):
-        return None if math.isnan(value) else float(value)
+        return float(value) if math.isfinite(value) else None
     return value
 
 
@@ -814,7 +847,11 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         help="save the result (time series, events, summary, config) as Parquet;"
         " load it with drillstring.Result.load",
     )
-    p.add_argument("--json", action="store_true", help="print the summary as JSON instead")
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print the summary as JSON instead (strict JSON: a non-finite number is null)",
+    )
     p.set_defaults(func=_cmd_simulate)
 
     p = sub.add_parser(

@@ -22,7 +22,6 @@ Each controller's sweep is one :class:`~drillstring.study.Study` written to
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,7 +36,7 @@ try:
 except ImportError as exc:
     raise missing_extra(exc, "study", "drillstring.safemap") from exc
 
-from .config import CONTROLLER_KINDS, Config, ControllerConfig
+from .config import CONTROLLER_KINDS, Config
 from .config import _check_int as _int
 from .errors import ConfigError, ConfigTypeError, StudyError, shorten
 from .formation import Distribution, RandomLayers
@@ -52,6 +51,8 @@ from .study import (
     dask_client,
     interrupted,
     load_study,
+    no_case_ran,
+    out_path,
     random_layers,
     real_list,
     run_study,
@@ -104,8 +105,10 @@ class SafeMap:
     Attributes
     ----------
     base : Config
-        The configuration at every point (its controller is replaced by each of
-        ``controllers`` at its default gains -- Table 1 for ``lqr``).
+        The configuration at every point; its controller kind is replaced by each of
+        ``controllers`` as :meth:`Config.replace <drillstring.config.Config.replace>` does:
+        the base's gains where the kind uses them, else the kind's defaults (Table 1 for
+        ``lqr``), and the base's ``controller.period`` and ``[sensors]``.
     omega_d : sequence of float
         Rotary speeds, rad/s.
     f_0 : sequence of float
@@ -187,7 +190,7 @@ class SafeMap:
 
     def study(self, controller: str) -> Study:
         """The sweep of one controller as a study."""
-        base = dataclasses.replace(self.base, controller=ControllerConfig(kind=controller))
+        base = self.base.replace({"controller.kind": controller})
         n_points = len(self.omega_d) * len(self.f_0)
         return Study(
             base=base,
@@ -445,23 +448,37 @@ def map_main(args: Any) -> int:
     another study; :class:`ConfigError` propagates."""
     import sys
 
+    from .cli import reject_url
+
     spec = load_map_spec(args.config)
-    out = Path(args.out) if args.out else Path(Path(args.config).stem)
+    out = out_path(args.out, args.config)
     quiet = getattr(args, "quiet", False)
+    if args.figure:
+        reject_url(args.figure, "--figure")
     figure = Path(args.figure) if args.figure else out / "safe_map.png"
     check_figure_path(figure)  # before the computation, not after it
     check_out_dir(out)
     try:
         with dask_client(args.scheduler) as client:
-            run_map(spec, out, threads=args.threads, client=client, progress=not quiet)
+            reports = run_map(spec, out, threads=args.threads, client=client, progress=not quiet)
     except StudyError as exc:
         print(f"drillstring: error: {shorten(str(exc), 400)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return interrupted(out, sum(spec.study(k).n_chunks for k in spec.controllers))
+    for kind, report in reports.items():
+        if report.all_invalid:
+            return no_case_ran(report, f"the map's {kind} sweep")
     probs = load_map(out, spec.controllers)
-    probs.to_csv(out / "probabilities.csv", index=False)
-    plot_map(probs, figure)
+    table = out / "probabilities.csv"
+    for path, write in ((table, lambda: probs.to_csv(table, index=False)),
+                        (figure, lambda: plot_map(probs, figure))):  # fmt: skip
+        try:
+            write()
+        except OSError as exc:  # a full disk, ...: the studies are on disk, a rerun resumes
+            print(f"drillstring: error: cannot write {shorten(str(path))}:"
+                  f" {exc.strerror or exc}", file=sys.stderr)  # fmt: skip
+            return 2
     at = probs[(probs["omega_d"] == PAPER_POINT[0]) & (probs["f_0"] == PAPER_POINT[1])]
     for row in at.itertuples():
         print(

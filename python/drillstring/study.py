@@ -847,7 +847,9 @@ class ChunkDone:
 
 @dataclass
 class StudyReport:
-    """What :func:`run_study` did; ``n_failed`` counts the failed cases of all chunks."""
+    """What :func:`run_study` did; ``n_failed`` counts the failed cases of all chunks,
+    ``n_invalid`` those among them that did not run (``invalid_config``), and
+    ``first_invalid`` is the message of the first of these (by case), or None."""
 
     out_dir: Path
     n_cases: int
@@ -855,6 +857,28 @@ class StudyReport:
     computed: list[int] = field(default_factory=list)
     skipped: list[int] = field(default_factory=list)
     n_failed: int = 0
+    n_invalid: int = 0
+    first_invalid: str | None = None
+    _first_case: int | None = field(default=None, repr=False, compare=False)
+
+    def count(self, table: pa.Table) -> int:
+        """Adds the failed and invalid cases of the chunk ``table``; returns its failed."""
+        n_failed = _n_failed(table)
+        self.n_failed += n_failed
+        invalid = pc.equal(table.column("failure_kind"), "invalid_config")
+        n_invalid = pc.sum(invalid).as_py() or 0
+        self.n_invalid += n_invalid
+        if n_invalid:
+            first = table.filter(invalid).sort_by("case")
+            case, message = first["case"][0].as_py(), first["failure_message"][0].as_py()
+            if self._first_case is None or case < self._first_case:
+                self.first_invalid, self._first_case = f"case {case}: {message}", case
+        return n_failed
+
+    @property
+    def all_invalid(self) -> bool:
+        """Whether no case of the study ran: every one is ``invalid_config``."""
+        return self.n_cases > 0 and self.n_invalid == self.n_cases
 
 
 def chunk_path(out_dir: Path, chunk: int) -> Path:
@@ -936,20 +960,30 @@ def _tmp_path(path: Path) -> Path:
 
 
 def _write_atomic(table: pa.Table, path: Path) -> None:
+    """Writes chunk ``path`` through a temporary file; an OS error (a full disk, a lost
+    mount, permissions) is a :class:`StudyError` naming the file (the chunk is then simply
+    missing: a rerun resumes)."""
     tmp = _tmp_path(path)
     try:
-        pq.write_table(table, tmp, write_page_checksum=True)
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    dir_fd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(dir_fd)
-    finally:
-        os.close(dir_fd)
+        try:
+            pq.write_table(table, tmp, write_page_checksum=True)
+            with open(tmp, "rb") as fh:
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+        dir_fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dir_fd)
+        finally:
+            os.close(dir_fd)
+    except OSError as exc:
+        raise _write_error(path, exc) from None
+
+
+def _write_error(path: Path, exc: OSError) -> StudyError:
+    return StudyError(f"cannot write {shorten(str(path))}: {exc.strerror or exc}")
 
 
 def _remove_stale_temporaries(out_dir: Path) -> None:
@@ -978,8 +1012,14 @@ def _prepare(study: Study, out_dir: Path) -> str:
             )
     else:
         tmp = _tmp_path(spec_path)
-        tmp.write_text(study.dumps(), encoding="utf-8")
-        os.replace(tmp, spec_path)
+        try:
+            try:
+                tmp.write_text(study.dumps(), encoding="utf-8")
+                os.replace(tmp, spec_path)
+            finally:
+                tmp.unlink(missing_ok=True)
+        except OSError as exc:
+            raise _write_error(spec_path, exc) from None
     _remove_stale_temporaries(out_dir)
     return fingerprint
 
@@ -1040,6 +1080,9 @@ def run_study(
     StudyReport
         The chunks computed and skipped and the number of failed cases in the study.
     """
+    from .cli import reject_url
+
+    reject_url(out_dir, "out_dir")
     out_dir = Path(out_dir)
     threads = _bounded_int("threads", threads, 0, MAX_THREADS)
     _make_dir(out_dir)
@@ -1073,9 +1116,8 @@ def _run_locked(
                       " recomputing it", file=sys.stderr)  # fmt: skip
                 todo.append(chunk)
                 continue
-            n_failed = _n_failed(table)
+            n_failed = report.count(table)
             report.skipped.append(chunk)
-            report.n_failed += n_failed
             n = len(study.chunk_range(chunk))
             bar.update(n)
             if on_chunk is not None:
@@ -1088,9 +1130,8 @@ def _run_locked(
                 raise StudyError(f"chunk {chunk} as computed is not valid: {exc}") from None
             path = chunk_path(out_dir, chunk)
             _write_atomic(table, path)
-            n_failed = _n_failed(table)
+            n_failed = report.count(table)
             report.computed.append(chunk)
-            report.n_failed += n_failed
             bar.update(table.num_rows)
             if on_chunk is not None:
                 on_chunk(ChunkDone(chunk, table.num_rows, n_failed, False, path))
@@ -1129,7 +1170,11 @@ def _execute(
         running[fut.key] = (chunk, fut)
         return fut
 
-    window = as_completed([submit(c) for c in itertools.islice(pending, max_in_flight)])
+    # The client's own loop: ``as_completed`` would otherwise look for a default client, and
+    # the CLI's client is not one (``dask_client``: ``set_as_default=False``).
+    window = as_completed(
+        [submit(c) for c in itertools.islice(pending, max_in_flight)], loop=client.loop
+    )
     try:
         for fut in window:
             table = fut.result()
@@ -1350,6 +1395,29 @@ def dask_client(address: str | None, timeout: float | None = None) -> Any:
     )
 
 
+def out_path(out: str | None, config: str) -> Path:
+    """The output directory of ``--out`` (default ``./<CONFIG stem>``); a URL is refused
+    before ``Path`` folds its ``//`` (:func:`drillstring.cli.reject_url`)."""
+    from .cli import reject_url
+
+    if out:
+        reject_url(out, "--out")
+        return Path(out)
+    return Path(Path(config).stem)
+
+
+def no_case_ran(report: StudyReport, what: str = "the study") -> int:
+    """Exit code 2 with the reason of the first case, when every case of a study (``what``)
+    is ``invalid_config`` (the base with each case's values is not a valid configuration):
+    the results hold no run, which is not a success."""
+    print(
+        f"drillstring: error: no case of {what} ran: all {report.n_cases} are invalid"
+        f" configurations ({shorten(str(report.first_invalid), 300)})",
+        file=sys.stderr,
+    )
+    return 2
+
+
 def check_out_dir(out: Path) -> None:
     """Refuse an output directory that cannot be created or written, before any computation
     (:class:`ConfigError` naming ``--out``)."""
@@ -1378,7 +1446,7 @@ def study_main(args: Any) -> int:
     :class:`ConfigError` (bad specification) propagates to the caller.
     """
     study = load_study_spec(args.config)
-    out = Path(args.out) if args.out else Path(Path(args.config).stem)
+    out = out_path(args.out, args.config)
     quiet = getattr(args, "quiet", False)
     check_out_dir(out)
     try:
@@ -1389,6 +1457,8 @@ def study_main(args: Any) -> int:
         return 2
     except KeyboardInterrupt:
         return interrupted(out, study.n_chunks)
+    if report.all_invalid:
+        return no_case_ran(report)
     failed = report.n_failed
     print(
         f"{study.n_cases} cases in {out}/ ({len(report.computed)} chunks computed,"
