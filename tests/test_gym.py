@@ -338,3 +338,41 @@ def test_with_sensors_the_agent_observes_what_they_report():
     np.testing.assert_allclose(seen[5:], exact[:-5], rtol=1e-12)
     with pytest.raises(ValueError, match="whole multiple"):
         dgym.DrillstringEnv(base, period=0.015)
+
+
+# --- issue 21: an action is a real number, a period is bounded below ---------------------------
+
+
+@pytest.mark.parametrize(
+    "action",
+    ["500", b"500", 1 + 1j, np.array([500.0 + 0j]), np.ma.masked_array([500.0], mask=[True]),
+     np.ma.masked_array([500.0], mask=[False]), np.array([True]), np.array(["500"]),
+     np.array([500.0], dtype=object)],  # fmt: skip
+    ids=["str", "bytes", "complex", "complex-array", "masked", "masked-unmasked", "bool",
+         "str-array", "object-array"],  # fmt: skip
+)
+def test_an_action_that_is_not_a_real_number_is_a_type_error(action):
+    env = dgym.DrillstringEnv(t_end=0.1, distributions={})
+    env.reset(seed=0)
+    with pytest.raises(TypeError, match=r"^action must be one real number \(V_c, V\)"):
+        env.step(action)  # main: "500" -> 500 V, 1+1j -> 1 V, a masked value -> its data
+    obs, *_ = env.step(np.float32(500.0))  # the episode goes on: nothing was applied
+    assert np.all(np.isfinite(obs))
+
+
+@pytest.mark.parametrize("period", [1e-300, 5e-324, 9.9e-7])
+def test_a_period_below_a_microsecond_is_refused(period):
+    with pytest.raises(ValueError, match=r"^period = .* s is out of range: allowed 1e-06 s"):
+        dgym.DrillstringEnv(period=period)  # main: accepted (10 s / 1e-300 s steps)
+    assert dgym.DrillstringEnv(period=dgym.MIN_PERIOD, t_end=1e-5).n_steps == 10
+
+
+def test_the_agent_of_a_sampled_closed_loop_base_keeps_its_period_and_sensors():
+    base = ds.Config.paper("lqr").replace(
+        {"controller.period": 0.01, "sensors.table_speed_noise": 0.05, "sensors.seed": 1}
+    )
+    env = dgym.DrillstringEnv(base, t_end=0.1, distributions={})  # main: a ConfigError
+    assert env.base.controller.kind == "open_loop" and env.sample_period == 0.01
+    assert env.base.sensors == base.sensors
+    ideal = dgym.DrillstringEnv(base.replace({"sensors.table_speed_noise": 0.0}), t_end=0.1)
+    assert ideal.sample_period == 0.01  # main: 0, the agent saw exact measurements

@@ -181,11 +181,37 @@ def test_invalid_values_name_field_value_and_range(kwargs, field, fragments):
         assert fragment in str(info.value)
 
 
-def test_plausible_magnitudes_get_no_hint():
-    # 1 kN WOB and 10 kN/m are odd but not unit slips; 100 rad/s is allowed
-    Params(f_0=1e3, c_2=0.0)
-    Params(k_c=1e4)
-    Params(omega_d=100.0)
+#: Phrases of the unit-slip hints (``drillcore::config::Hint::text``).
+HINT_PHRASES = ("did you mean", "not rpm")
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"f_0": 1e3, "c_2": 0.0}, {"k_c": 1e4}, {"omega_d": 100.0}, {"d_h": 5.0},
+     {"young_modulus": 1e6}, {"rho": 100.0}],  # fmt: skip
+)
+def test_plausible_magnitudes_get_no_hint(kwargs):
+    # At the edge of each hinted range (1 kN WOB, 10 kN/m, 100 rad/s, ...) a value is odd but
+    # not a unit slip: it is accepted as given, and the same magnitude just past the edge in
+    # the other direction is refused without a hint either.
+    p = Params(**kwargs)
+    assert all(getattr(p, k) == v for k, v in kwargs.items())
+    name, value = next(iter(kwargs.items()))
+    for wrong in (-value, 0.0 if name != "omega_d" else -1.0):
+        with pytest.raises(ConfigError) as info:
+            Params(**{**kwargs, name: wrong})
+        assert info.value.field == name
+        assert not any(h in str(info.value) for h in HINT_PHRASES), str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "hint"),
+    [({"f_0": 999.0}, "did you mean 999e3"), ({"omega_d": 100.5}, "not rpm"),
+     ({"k_c": 9999.0}, "did you mean 9999e3 N/m")],  # fmt: skip
+)
+def test_a_value_just_inside_a_slip_range_gets_its_hint(kwargs, hint):
+    with pytest.raises(ConfigError, match=hint):
+        Params(**kwargs)
 
 
 @pytest.mark.parametrize("bad", ["1e5", None, True, [1.0], 1j])

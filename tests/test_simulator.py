@@ -103,7 +103,7 @@ def test_state_get_and_set():
     y[0] = math.nan
     with pytest.raises(ValueError, match=r"r = NaN is not finite"):
         sim.set_state(y)
-    with pytest.raises(ValueError, match=r"expected \(11,\)"):
+    with pytest.raises(ValueError, match=r"^state must have shape \(11,\) .* got shape \(3,\)"):
         sim.set_state(np.zeros(3))
 
 
@@ -244,3 +244,90 @@ def test_calling_a_running_simulator_is_an_error_not_a_hang():
     assert lines[1] == "t after: 0.5"
     assert lines[2].startswith("thread: the simulator is busy"), lines
     assert lines[3] == "t other: 1.0"
+
+
+# --- issue 21: what a Simulator reports is what ran -------------------------------------------
+
+
+def _600_then_400(m: ds.Measurement) -> float:
+    return 600.0 if m.t < 1.0 else 400.0
+
+
+def test_a_python_controller_run_is_labelled_for_what_ran(tmp_path):
+    sim = ds.Simulator(_paper(t_end=2.0))
+    sim.run(_600_then_400, period=0.01)
+    res = sim.finish()
+    law = "Python controller _600_then_400 every 0.01 s"
+    assert res.law == law  # main: no label; the repr said "open_loop"
+    assert repr(res).startswith(f"<Result {law}, 201 samples")
+    assert "open_loop" not in repr(res) and "open loop" not in res._repr_html_()
+    res.save(tmp_path / "r.parquet")
+    assert ds.Result.load(tmp_path / "r.parquet").law == law
+    # A run the configuration's controller made alone has no such label.
+    alone = ds.Simulator(_paper("lqr", t_end=0.5))
+    alone.advance_to(0.5)
+    assert alone.finish().law is None
+
+
+def test_a_handover_is_labelled_with_its_times():
+    sim = ds.Simulator(_paper("lqr", t_end=2.0))
+    sim.advance_to(0.5)
+    sim.run(_600_then_400, period=0.01, until=1.5)
+    sim.set_voltage(450.0)
+    sim.advance_to(2.0)
+    assert sim.finish().law == (
+        "LQR K = [-20, 10, 1.6, 5.7, 0.013], then Python controller _600_then_400 every"
+        " 0.01 s from 0.5 s, then voltage held by set_voltage from 1.5 s"
+    )
+
+
+def test_a_simulator_has_a_repr():
+    sim = ds.Simulator(_paper("lqr", t_end=1.0), recording="summary")
+    text = repr(sim)  # main: <drillstring.simulator.Simulator object at 0x...>
+    assert text == (
+        "<Simulator t = 0 s of t_end = 1 s; drive LQR K = [-20, 10, 1.6, 5.7, 0.013],"
+        " recording summary>"
+    )
+    sim.run(_600_then_400, period=0.01, until=0.25)
+    assert repr(sim).startswith("<Simulator t = 0.25 s of t_end = 1 s; drive Python controller")
+    seen = []
+    sim.run(lambda m: (seen.append(repr(sim)), 500.0)[1], period=0.25, until=0.5)
+    assert seen and all("advancing" in r for r in seen)  # from its own controller: no error
+    sim.finish()
+    assert repr(sim).startswith("<Simulator finished;")
+
+
+@pytest.mark.parametrize("until", [math.nan, 0.5, 0.2, -1.0, 3.0, math.inf])
+def test_run_until_outside_the_remaining_run_is_a_value_error(until):
+    sim = ds.Simulator(_paper(t_end=2.0))
+    sim.advance_to(0.5)
+    calls = []
+    with pytest.raises(ValueError, match=r"^until = .* s is out of range: allowed after the "
+                       r"current time t = 0\.5 s and at most t_end = 2 s"):  # fmt: skip
+        sim.run(lambda m: (calls.append(m.t), 500.0)[1], period=0.01, until=until)
+    assert calls == [] and sim.t == 0.5  # main: returned, silently doing nothing (or nan)
+
+
+def test_run_at_the_end_of_the_run_is_a_value_error():
+    sim = ds.Simulator(_paper(t_end=0.5))
+    sim.run(_600_then_400, period=0.1)
+    with pytest.raises(ValueError, match=r"until = 0\.5 s .* the run is at its end"):
+        sim.run(_600_then_400, period=0.1)
+
+
+@pytest.mark.parametrize(
+    ("state", "error", "match"),
+    [
+        (np.zeros((2, 11)), ValueError, r"^state must have shape \(11,\) .* \(2, 11\)$"),
+        (np.zeros((11, 1)), ValueError, r"got shape \(11, 1\)$"),
+        (np.float64(0.0), ValueError, r"got shape \(\)$"),
+        (["0"] * 11, TypeError, r"^state must be 11 real numbers"),
+        (np.zeros(11, dtype=complex), TypeError, r"array of complex128$"),
+        (np.ma.masked_array(np.zeros(11)), TypeError, r"got MaskedArray$"),
+    ],
+)
+def test_a_state_of_the_wrong_shape_or_type_is_one_line_naming_state(state, error, match):
+    sim = ds.Simulator(_paper(t_end=1.0))
+    with pytest.raises(error, match=match) as info:
+        sim.set_state(state)
+    assert "\n" not in str(info.value)  # main: a multi-line "dimensionality mismatch"

@@ -24,6 +24,7 @@ __all__ = [
     "config_changes",
     "config_html",
     "config_repr",
+    "law_label",
     "result_html",
 ]
 
@@ -52,12 +53,25 @@ def _rows(rows: list[tuple[str, str, str]]) -> str:
     )
 
 
-def case_title(config: Config) -> str:
-    """One line saying the case: controller (with gains), ω_d, F_0, and whether it is Table 1.
+def case_title(config: Config, law: str | None = None) -> str:
+    """One line saying the case: controller (with gains), ω_d, F_0, and whether it is Table 1;
+    ``law`` replaces the controller of ``config`` when another one ran (a Python controller
+    of a :class:`~drillstring.simulator.Simulator`, ``Result.law``).
 
     >>> from drillstring import Config
     >>> case_title(Config.paper("lqr"))
     'Table 1, LQR K = [-20, 10, 1.6, 5.7, 0.013], ω_d = 11.6 rad/s, F_0 = 100 kN'
+    """
+    law = law or law_label(config)
+    return f"{_where(config)}{law}, {setpoint_label(config)}" + reading_label(config)
+
+
+def law_label(config: Config) -> str:
+    """The controller of ``config`` in words, with its gains and sample period.
+
+    >>> from drillstring import Config
+    >>> law_label(Config.paper("pi"))
+    'PI k_p = 50, k_i = 20'
     """
     c = config.controller
     if c.kind == "open_loop":
@@ -71,7 +85,7 @@ def case_title(config: Config) -> str:
         law = f"torque feedback k_p = {c.kp:g}, k_i = {c.ki:g}, k_t = {c.kt:g}"
     if c.period > 0:
         law += f", sampled every {c.period:g} s"
-    return f"{_where(config)}{law}, {setpoint_label(config)}" + reading_label(config)
+    return law
 
 
 def _where(config: Config) -> str:
@@ -111,8 +125,8 @@ def reading_label(config: Config) -> str:
 # --- Result -------------------------------------------------------------------------------------
 
 
-def _case(config: Config) -> str:
-    return f"{case_title(config)}, t_end = {config.run.t_end:g} s"
+def _case(config: Config, law: str | None = None) -> str:
+    return f"{case_title(config, law)}, t_end = {config.run.t_end:g} s"
 
 
 def result_html(res: Result) -> str:
@@ -139,7 +153,7 @@ def result_html(res: Result) -> str:
         if k in SUMMARY_UNITS
     ]
     head = (
-        f"<b>drillstring Result</b>: {escape(_case(res.config))}; {len(res.t)} samples,"
+        f"<b>drillstring Result</b>: {escape(_case(res.config, res.law))}; {len(res.t)} samples,"
         f" {res.stats.get('n_accepted', 0)} steps"
     )
     return (

@@ -56,6 +56,7 @@ __all__ = [
     "OBSERVATION_NAMES",
     "OBSERVATION_UNITS",
     "DrillstringEnv",
+    "MIN_PERIOD",
 ]
 
 #: The id under which importing this module registers :class:`DrillstringEnv`.
@@ -83,6 +84,9 @@ ACTIONS = ("voltage", "speed")
 OMEGA_LIMIT: float = next(
     r["range"][1] for r in FIELDS if r["section"] == "params" and r["name"] == "omega_d"
 )
+#: Shortest control period, s: an episode is ``t_end / period`` steps of Python and
+#: integration each, and below a microsecond the steps are only round-off apart.
+MIN_PERIOD = 1e-6
 OBSERVATION_LOW = np.array([-1e3, -1e4, -1e5, -1e6, -1e3, 0.0, 0.0])
 OBSERVATION_HIGH = np.array([1e3, 1e4, 1e5, 1e6, 1e3, 1e7, 1e3])
 
@@ -117,7 +121,8 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         be a whole multiple of T); default ``Config.paper("open_loop")``
         (Table 1), ``Config.paper("lqr")`` with ``action="speed"``. With ``action="voltage"``
         the agent is the controller: ``controller.kind`` becomes ``open_loop`` (its ``period``
-        and the ``[sensors]`` stay). ``run.t_end`` becomes ``t_end``.
+        and the ``[sensors]`` stay). ``run.t_end`` becomes ``t_end`` (and ``run.dt`` at most
+        ``t_end``).
     action : {"voltage", "speed"}
         What the agent sets every period: the motor voltage V_c (V, default), or the speed
         command ω_d (rad/s) that the base's own controller (any kind but ``open_loop``) then
@@ -125,7 +130,8 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         measures the bit speed against the base's setpoint ω_d(t) (``params.omega_d`` or its
         ``[setpoint]`` schedule), not against the command.
     period : float
-        Control period, s (> 0, at most ``t_end``); one step is one period. Default 0.01 s.
+        Control period, s (at least :data:`MIN_PERIOD` = 1e-6 s, at most ``t_end``); one step
+        is one period. Default 0.01 s.
     t_end : float
         Length of an episode, s; it ends truncated there. Default 10 s. The last step is
         shorter when ``t_end`` is not a multiple of ``period``.
@@ -207,6 +213,11 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
                 " lqr_observer (with controller.period > 0)"
             )
         self.period = _positive("period", period)
+        if self.period < MIN_PERIOD:
+            raise ValueError(
+                f"period = {self.period!r} s is out of range: allowed {MIN_PERIOD:g} s to"
+                " t_end (the control period)"
+            )
         self.t_end = _positive("t_end", t_end)
         if self.period > self.t_end:
             raise ValueError(f"period = {self.period!r} s must be at most t_end = {self.t_end!r} s")
@@ -228,7 +239,11 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.w_failure = _weight("w_failure", w_failure)
         self.stick_speed = _positive("stick_speed", stick_speed)
         kind = "open_loop" if action == "voltage" else base.controller.kind
-        self.base = base.replace({"controller.kind": kind, "run.t_end": self.t_end})
+        # run.dt at most t_end (as --t-end of the command line), not an error naming run.dt
+        self.base = base.replace(
+            {"controller.kind": kind, "run.t_end": self.t_end,
+             "run.dt": min(base.run.dt, self.t_end)}
+        )  # fmt: skip
         #: The sample period of the base's sensors, s (0: the agent sees exact measurements).
         self.sample_period = self.base.controller.period
         if self.sample_period > 0:
@@ -375,8 +390,22 @@ class DrillstringEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     # --- helpers --------------------------------------------------------------------------
 
     def _action(self, action: Any) -> float:
+        """The action as a float: one real number (a Python or numpy number, or an array of
+        one); text, complex numbers, booleans and masked arrays are refused (``TypeError``),
+        not converted (a masked value has no meaning as a voltage)."""
         unit = "V" if self.action == "voltage" else "rad/s"
-        a = np.asarray(action, dtype=float)
+        allowed = f"one real number ({'V_c' if self.action == 'voltage' else 'omega_d'}, {unit})"
+        if isinstance(action, np.ma.MaskedArray):
+            raise TypeError(f"action must be {allowed}, got a masked array")
+        if isinstance(action, (str, bytes)):
+            raise TypeError(f"action must be {allowed}, got {type(action).__name__} {action!r:.40}")
+        a = np.asarray(action)
+        if a.dtype.kind not in "iuf":
+            raise TypeError(
+                f"action must be {allowed}, got {type(action).__name__} of {a.dtype}"
+                f" {np.array2string(a, threshold=4)}"
+            )
+        a = a.astype(float)
         if a.size != 1:
             raise ValueError(f"action must be one {self.action} (shape (1,)), got shape {a.shape}")
         v = float(a.reshape(()))

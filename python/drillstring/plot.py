@@ -351,7 +351,8 @@ def plot_orbit(res: Result, ax: Axes | None = None) -> Axes:
 
 def _paper_number(name: str, res: Result) -> str:
     open_fig, closed_fig = PAPER_FIGURES[name]
-    return f"cf. Fig. {open_fig if res.config.controller.kind == 'open_loop' else closed_fig}"
+    open_loop = res.law is None and res.config.controller.kind == "open_loop"
+    return f"cf. Fig. {open_fig if open_loop else closed_fig}"
 
 
 def figure_set(res: Result, title: str | None = None) -> FigureSet:
@@ -364,7 +365,7 @@ def figure_set(res: Result, title: str | None = None) -> FigureSet:
     title : str, optional
         The case; default :func:`case_title` of the run's configuration.
     """
-    title = (title or case_title(res.config)) + _status(res)
+    title = (title or case_title(res.config, res.law)) + _status(res)
     figs = FigureSet()
     what = {
         "speeds": ("Bit and rotary table speeds", plot_speeds),
@@ -415,7 +416,7 @@ def overview(res: Result, title: str | None = None) -> InlineFigure:
         (orbit, "orbit in the borehole"),
     ):
         ax.set_title(heading, fontsize="medium")
-    fig.suptitle((title or case_title(res.config)) + _status(res), fontsize="large")
+    fig.suptitle((title or case_title(res.config, res.law)) + _status(res), fontsize="large")
     return fig
 
 
@@ -425,7 +426,7 @@ def overview(res: Result, title: str | None = None) -> InlineFigure:
 def _labelled(results: Mapping[str, Result] | Sequence[Result]) -> list[tuple[str, Result]]:
     if isinstance(results, Mapping):
         return list(results.items())
-    return [(controller_label(r.config), r) for r in results]
+    return [(r.law or controller_label(r.config), r) for r in results]
 
 
 #: Signals overlaid by :func:`compare_figure`: name -> (axis label, display scale).

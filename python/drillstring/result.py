@@ -98,6 +98,11 @@ class Result:
     failure : dict or None
         ``None`` if the run reached ``t_end``; else ``kind``, ``t`` (s) and ``message``. The
         outputs up to the failure are kept.
+    law : str or None
+        What drove the rotary table when it was not the controller of :attr:`config`: the
+        laws a :class:`~drillstring.simulator.Simulator` ran, in words (``"Python controller
+        my_law every 0.01 s"``, ``"voltage held by set_voltage from 2 s"``); ``None`` when
+        the configuration's controller ran throughout. The reprs and figure titles show it.
     """
 
     def __init__(
@@ -110,6 +115,7 @@ class Result:
         stats: dict[str, Any],
         summary: dict[str, Any],
         failure: dict[str, Any] | None,
+        law: str | None = None,
     ) -> None:
         self.config = config
         self.t = t
@@ -117,10 +123,11 @@ class Result:
         self.stats = stats
         self.summary = summary
         self.failure = failure
+        self.law = law
 
     @classmethod
-    def from_core(cls, config: Config, raw: dict[str, Any]) -> Result:
-        """Wraps the dict returned by ``_drillcore.simulate``."""
+    def from_core(cls, config: Config, raw: dict[str, Any], law: str | None = None) -> Result:
+        """Wraps the dict returned by ``_drillcore.simulate``; ``law`` as :attr:`law`."""
         outputs = raw["outputs"]
 
         def signals() -> dict[str, np.ndarray]:
@@ -139,6 +146,7 @@ class Result:
             stats=dict(raw["stats"]),
             summary=dict(raw["summary"]),
             failure=None if raw["failure"] is None else dict(raw["failure"]),
+            law=law,
         )
 
     def __getstate__(self) -> dict[str, Any]:
@@ -152,6 +160,7 @@ class Result:
             "stats": self.stats,
             "summary": self.summary,
             "failure": self.failure,
+            "law": self.law,
         }
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -240,6 +249,7 @@ class Result:
             "summary": self.summary,
             "failure": self.failure,
             "units": self.units,
+            "law": self.law,
         }
         table = table.replace_schema_metadata(
             {**(table.schema.metadata or {}), _META_KEY: json.dumps(meta).encode()}
@@ -306,6 +316,7 @@ class Result:
             stats=meta["stats"],
             summary=meta["summary"],
             failure=meta["failure"],
+            law=meta.get("law"),  # files written before it was stored: the configuration's
         )
 
     def __repr__(self) -> str:
@@ -314,7 +325,7 @@ class Result:
         f = self.failure
         status = "ok" if f is None else f"FAILED {failure_time(f)} ({f['kind']})"
         return (
-            f"<Result {c.controller.kind}, {len(self.t)} samples to {end}: "
+            f"<Result {self.law or c.controller.kind}, {len(self.t)} samples to {end}: "
             f"{_verdict_line(self.verdicts)}; {status}>"
         )
 
@@ -396,6 +407,8 @@ def _check_meta(meta: Any, bad: Callable[[str], Exception]) -> None:
         or not (failure.get("t") is None or isinstance(failure.get("t"), (int, float)))
     ):
         raise bad("its failure is not a table of kind, t and message")
+    if not (meta.get("law") is None or isinstance(meta["law"], str)):
+        raise bad("its law is not text")
 
 
 def _jsonable(values: list[Any]) -> list[Any]:
