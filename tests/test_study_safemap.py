@@ -201,3 +201,38 @@ def test_each_controller_of_a_sampled_base_keeps_its_period_and_sensors(noise):
         assert cfg.sensors == base.sensors
     assert spec.study("lqr").base.controller.gains == (-25.0, 12.0, 2.0, 6.0, 0.02)
     assert spec.study("pi").base.controller.kp == 50.0  # the kind's default
+
+
+def test_the_maps_are_titled_with_the_gains_that_ran(tmp_path, monkeypatch):
+    # main: a base with its own LQR gains ran Table 1 gains, titled "Table 1 gains"; now the
+    # base's gains run, and the heading says which.
+    import drillstring.safemap as safemap
+
+    spec = tmp_path / "map.toml"
+    spec.write_text(textwrap.dedent("""
+        [map]
+        omega_d = [11.6]
+        f_0 = [1e5]
+        cases_per_point = 1
+        seed = 1
+        [base]
+        preset = "paper_closed_loop"
+        [base.controller]
+        gains = [-25.0, 12.0, 2.0, 6.0, 0.02]
+        [base.run]
+        t_end = 0.2
+        dt = 0.01
+    """))
+    figures = []
+    real = safemap.plot_map
+    monkeypatch.setattr(safemap, "plot_map",
+                        lambda *a, **kw: figures.append(real(*a, **kw)) or figures[-1])  # fmt: skip
+    args = argparse.Namespace(config=str(spec), out=str(tmp_path / "out"), figure=None,
+                              threads=1, scheduler=None, quiet=True)  # fmt: skip
+    assert map_main(args) == 0
+    titles = [ax.get_title() for ax in figures[0].axes if ax.get_title()]
+    assert "stick-slip: LQR K = [-25, 12, 2, 6, 0.02]" in titles
+    assert "stick-slip: open loop" in titles
+    assert not any("Table 1" in t for t in titles)
+    lqr = load_study(tmp_path / "out" / "lqr")
+    assert len(lqr) == 1 and lqr["ok"].all()

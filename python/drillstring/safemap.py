@@ -36,7 +36,7 @@ try:
 except ImportError as exc:
     raise missing_extra(exc, "study", "drillstring.safemap") from exc
 
-from .config import CONTROLLER_KINDS, Config
+from .config import CONTROLLER_KINDS, Config, ControllerConfig
 from .config import _check_int as _int
 from .errors import ConfigError, ConfigTypeError, StudyError, shorten
 from .formation import Distribution, RandomLayers
@@ -66,6 +66,7 @@ __all__ = [
     "SafeMap",
     "STICK_SPEED",
     "add_map_arguments",
+    "controller_title",
     "indicators",
     "load_map",
     "load_map_spec",
@@ -187,6 +188,10 @@ class SafeMap:
                         allowed=exc.allowed,
                     )
                 raise exc from None
+
+    def titles(self) -> dict[str, str]:
+        """Each controller's heading on the maps (:func:`controller_title`)."""
+        return {kind: controller_title(self.study(kind).base) for kind in self.controllers}
 
     def study(self, controller: str) -> Study:
         """The sweep of one controller as a study."""
@@ -332,11 +337,31 @@ def _edges(values: np.ndarray) -> np.ndarray:
     return np.concatenate(([2 * values[0] - mid[0]], mid, [2 * values[-1] - mid[-1]]))
 
 
-def plot_map(probs: pd.DataFrame, path: str | Path | None = None, title: str | None = None):
+def controller_title(config: Config) -> str:
+    """The heading of a controller's maps: ``"closed loop (LQR, Table 1 gains)"`` for the
+    kind at its defaults, else its law with the gains and sampling that ran
+    (:func:`drillstring.display.law_label`)."""
+    from .display import law_label
+
+    c = config.controller
+    if c.kind in _TITLES and c == ControllerConfig(kind=c.kind):
+        return _TITLES[c.kind]
+    return law_label(config)
+
+
+def plot_map(
+    probs: pd.DataFrame,
+    path: str | Path | None = None,
+    title: str | None = None,
+    labels: Mapping[str, str] | None = None,
+):
     """Heat maps of the probabilities, one row per indicator, one column per controller,
-    with the paper's operating point marked; saved to ``path`` if given. Returns the figure."""
+    with the paper's operating point marked; saved to ``path`` if given. Returns the figure.
+    ``labels``: controller kind -> heading (default a name of the kind at its defaults; a map
+    gives :func:`controller_title` of each study, :meth:`SafeMap.titles`)."""
     from .plot import InlineFigure
 
+    labels = {**_TITLES, **(labels or {})}
     kinds = list(dict.fromkeys(probs["controller"]))
     fig = InlineFigure(
         figsize=(4.6 * len(kinds) + 1.2, 3.3 * len(INDICATORS)), layout="constrained"
@@ -387,7 +412,7 @@ def plot_map(probs: pd.DataFrame, path: str | Path | None = None, title: str | N
                 linestyle="none",
                 label="paper (11.6 rad/s, 100 kN)",
             )
-            ax.set_title(f"{heading}: {_TITLES.get(kind, kind)}", fontsize="medium")
+            ax.set_title(f"{heading}: {labels.get(kind, kind)}", fontsize="medium")
             if row == len(INDICATORS) - 1:
                 ax.set_xlabel(r"rotary speed $\omega_d$ (rad/s)")
             if col == 0:
@@ -471,8 +496,11 @@ def map_main(args: Any) -> int:
             return no_case_ran(report, f"the map's {kind} sweep")
     probs = load_map(out, spec.controllers)
     table = out / "probabilities.csv"
-    for path, write in ((table, lambda: probs.to_csv(table, index=False)),
-                        (figure, lambda: plot_map(probs, figure))):  # fmt: skip
+    writes = (
+        (table, lambda: probs.to_csv(table, index=False)),
+        (figure, lambda: plot_map(probs, figure, labels=spec.titles())),
+    )
+    for path, write in writes:
         try:
             write()
         except OSError as exc:  # a full disk, ...: the studies are on disk, a rerun resumes
