@@ -239,3 +239,28 @@ def test_valid_configurations_never_crash_the_extension(
     penetration = res["lateral_r"].max() - p.derived().clearance
     allowed = 1.5 * res["wall_force"].max() / cfg.wall.k_w if wall == "compliant" else 0.0
     assert penetration <= allowed + 1e-6
+
+
+# --- issue 21: the right-hand side of what was asked, or an error naming the argument ----------
+
+
+@pytest.mark.parametrize(
+    ("t", "state", "error", "match"),
+    [
+        (0.0, np.zeros((2, 11)), ValueError, r"^state must have shape \(11,\) for t of shape \(\)"),
+        (np.zeros(2), np.zeros(11), ValueError, r"^state must have shape \(2, 11\)"),
+        (np.zeros((2, 2)), np.zeros((4, 11)), ValueError, r"^t must be a number or of shape"),
+        (0.0, np.full(11, 1e-3, dtype=complex), TypeError, r"^state must be real numbers"),
+        (0.0, np.ma.masked_array(np.full(11, 1e-3)), TypeError, r"got a masked array$"),
+        (0.0, [True] * 11, TypeError, r"^state must be real numbers, got an array of bool"),
+        (math.nan, np.full(11, 1e-3), ValueError, r"^t must be finite"),
+        (np.array([0.0, math.inf]), np.full((2, 11), 1e-3), ValueError, r"^t must be finite"),
+        (1j, np.full(11, 1e-3), TypeError, r"^t must be real numbers"),
+    ],
+)
+def test_derivative_refuses_what_it_would_silently_convert(t, state, error, match):
+    # main: a multi-line "dimensionality mismatch", the real part of a complex state with a
+    # ComplexWarning, the data under a mask, and a right-hand side at t = nan
+    with pytest.raises(error, match=match) as info:
+        ds.derivative(ds.Config.paper(), t, state)
+    assert "\n" not in str(info.value)

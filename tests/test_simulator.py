@@ -321,9 +321,9 @@ def test_run_at_the_end_of_the_run_is_a_value_error():
         (np.zeros((2, 11)), ValueError, r"^state must have shape \(11,\) .* \(2, 11\)$"),
         (np.zeros((11, 1)), ValueError, r"got shape \(11, 1\)$"),
         (np.float64(0.0), ValueError, r"got shape \(\)$"),
-        (["0"] * 11, TypeError, r"^state must be 11 real numbers"),
+        (["0"] * 11, TypeError, r"^state must be real numbers, got an array of <U1$"),
         (np.zeros(11, dtype=complex), TypeError, r"array of complex128$"),
-        (np.ma.masked_array(np.zeros(11)), TypeError, r"got MaskedArray$"),
+        (np.ma.masked_array(np.zeros(11)), TypeError, r"got a masked array$"),
     ],
 )
 def test_a_state_of_the_wrong_shape_or_type_is_one_line_naming_state(state, error, match):
@@ -331,3 +331,10 @@ def test_a_state_of_the_wrong_shape_or_type_is_one_line_naming_state(state, erro
     with pytest.raises(error, match=match) as info:
         sim.set_state(state)
     assert "\n" not in str(info.value)  # main: a multi-line "dimensionality mismatch"
+
+
+@pytest.mark.parametrize("k_c", [["2e7", "3e7"], [2e7 + 1j, 3e7]], ids=["text", "complex"])
+def test_layers_of_text_or_complex_numbers_are_refused(k_c):
+    # main: numpy converted them ("2e7" -> 2e7, 2e7+1j -> 2e7 with a ComplexWarning)
+    with pytest.raises(TypeError, match=r"^layers\['k_c'\] must be real numbers"):
+        ds.Simulator(_paper(t_end=0.1), layers={"thickness": [1.0, 1.0], "k_c": k_c})

@@ -10,7 +10,7 @@ from typing import Any
 
 from . import _drillcore
 from .config import Config
-from .result import Result
+from .result import STATE_NAMES, Result
 
 __all__ = ["derivative", "derived", "initial_state", "simulate"]
 
@@ -61,11 +61,40 @@ def derivative(config: Config, t: Any, state: Any) -> Any:
 
     _check_config(config)
     core = config.to_core_dict()
-    t_arr = np.asarray(t, dtype=float)
-    y = np.asarray(state, dtype=float)
+    t_arr = real_array("t", t)
+    y = real_array("state", state)
+    n = len(STATE_NAMES)
+    if t_arr.ndim == 0:
+        expected: tuple[int, ...] = (n,)
+    elif t_arr.ndim == 1:
+        expected = (t_arr.size, n)
+    else:
+        raise ValueError(f"t must be a number or of shape (n,), got shape {t_arr.shape}")
+    if y.shape != expected:
+        raise ValueError(
+            f"state must have shape {expected} for t of shape {t_arr.shape} (the state in the"
+            f" order of STATE_NAMES), got shape {y.shape}"
+        )
+    if not np.all(np.isfinite(t_arr)):
+        raise ValueError("t must be finite (s)")
     if t_arr.ndim == 0:
         return _drillcore.derivative(core, float(t_arr), np.ascontiguousarray(y))
     return _drillcore.derivatives(core, np.ascontiguousarray(t_arr), np.ascontiguousarray(y))
+
+
+def real_array(name: str, value: Any) -> Any:
+    """``value`` as a float array, if it holds real numbers: text, complex numbers, booleans,
+    objects and masked arrays are a ``TypeError`` naming ``name`` (numpy would convert them
+    silently: a complex number to its real part, a masked value to its data)."""
+    import numpy as np
+
+    if isinstance(value, (str, bytes, np.ma.MaskedArray)):
+        what = "a masked array" if isinstance(value, np.ma.MaskedArray) else type(value).__name__
+        raise TypeError(f"{name} must be real numbers, got {what}")
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be real numbers, got an array of {arr.dtype}")
+    return arr.astype(float)
 
 
 def initial_state(config: Config) -> tuple[Any, float]:

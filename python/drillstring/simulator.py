@@ -21,6 +21,7 @@ from . import _drillcore
 from .config import Config
 from .display import law_label
 from .result import STATE_NAMES, Result
+from .simulation import real_array
 
 if TYPE_CHECKING:
     from ._drillcore import Measurement
@@ -74,7 +75,7 @@ class Simulator:
         self.config = config
         core = config.to_core_dict()
         for name, values in (layers or {}).items():
-            core[f"formation.{name}"] = np.asarray(values, dtype=float)
+            core[f"formation.{name}"] = real_array(f"layers[{name!r}]", values)
         observer = config.observer_arrays()
         self._core = _drillcore.Simulator(core, recording, observer or None)
         self._recording = recording
@@ -135,15 +136,7 @@ class Simulator:
         r < clearance); the wall mode becomes free flight. ``ValueError`` names what is
         wrong, ``TypeError`` a state that is not real numbers."""
         n = len(STATE_NAMES)
-        if isinstance(state, (str, bytes, np.ma.MaskedArray)):
-            raise TypeError(
-                f"state must be {n} real numbers (shape ({n},)), got {type(state).__name__}"
-            )
-        arr = np.asarray(state)
-        if arr.dtype.kind not in "iuf":
-            raise TypeError(
-                f"state must be {n} real numbers (shape ({n},)), got an array of {arr.dtype}"
-            )
+        arr = real_array("state", state)
         if arr.shape != (n,):
             raise ValueError(
                 f"state must have shape ({n},) (the state in the order of STATE_NAMES),"
