@@ -197,3 +197,36 @@ def test_integral_gain_is_sqrt_q22_over_r(q, r):
     # Hence Table 1's K2 = 10 pins the weights of docs/model.md q2 = 100, r = 1.
     K = design(Params.table1(), q, r)
     assert K[1] == pytest.approx(math.sqrt(q[1] / r), rel=1e-6)
+
+
+# --- issue 21: a weight that is not a quadratic cost is an error, not a "gain" ------------------
+
+
+@pytest.mark.parametrize(
+    ("q", "r", "error", "match"),
+    [
+        ((-1.0, 1.0, 1.0, 1.0, 1.0), 1.0, ValueError,
+         r"^Q must be positive semi-definite \(diagonal: every entry >= 0\): its smallest"
+         r" eigenvalue is -1$"),
+        (np.triu(np.ones((5, 5))), 1.0, ValueError, r"^Q must be symmetric: the largest"),
+        ((50.0, 100.0, 75.0, 300.0, math.nan), 1.0, ValueError, r"^q must be finite"),
+        ((50.0, 100.0, 75.0, 300.0, 1e-4), 0.0, ValueError, r"^R must be positive definite"),
+        ((50.0, 100.0, 75.0, 300.0, 1e-4), -1.0, ValueError, r"^R must be positive definite"),
+        ((50.0, 100.0, 75.0, 300.0, 1e-4), "1", TypeError, r"^r must be a number"),
+        ((50.0, 100.0, 75.0, 300.0, 1e-4), 1 + 1j, TypeError, r"^r must be a number"),
+        (("50", 100.0, 75.0, 300.0, 1e-4), 1.0, TypeError, r"^q must be real numbers"),
+    ],
+)
+def test_a_weight_that_is_not_a_cost_is_refused(q, r, error, match):
+    # main: Q with a negative weight and r = "1" returned gains; the others were messages of
+    # the Riccati solver that did not name the weight
+    with pytest.raises(error, match=match) as info:
+        design(Params.table1(), q, r)
+    assert "\n" not in str(info.value)
+
+
+def test_a_zero_weight_is_still_a_cost():
+    # positive semi-definite is enough for Q (the check is not stricter than the theory)
+    k = design(Params.table1(), (50.0, 100.0, 75.0, 300.0, 0.0))
+    assert np.all(closed_loop_eigenvalues(Params.table1(), k).real < 0)
+    assert not np.allclose(k, design_table1())  # the weight on I is part of the design

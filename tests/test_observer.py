@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import drillstring as ds
 import numpy as np
 import pytest
@@ -212,3 +214,18 @@ def test_the_observer_compensates_a_measurement_delay():
         assert not res.verdicts["stick_slip"] and res.verdicts["n_lift_offs"] == 0
         err = res["bit_speed_estimate"] - res["bit_speed"]
         assert np.sqrt(np.mean(err**2)) < 1.0, (period, delay)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"process_noise": -np.ones(6)}, r"^process_noise must be positive semi-definite"),
+        ({"measurement_noise": [1.0, 1.0, 1.0, -1.0]}, r"^measurement_noise must be positive def"),
+        ({"measurement_noise": [1.0, 1.0, 1.0, 0.0]}, r"^measurement_noise must be positive def"),
+        ({"process_noise": np.full(6, math.nan)}, r"^process_noise must be finite"),
+    ],
+)
+def test_a_noise_intensity_that_is_not_a_covariance_is_refused(kwargs, match):
+    # main: a negative process noise designed a "Kalman gain" without complaint
+    with pytest.raises(ValueError, match=match):
+        design_observer(Params.table1(), **kwargs)

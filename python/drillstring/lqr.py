@@ -26,10 +26,12 @@ __all__ = [
     "TABLE1_Q",
     "TABLE1_R",
     "check_shape",
+    "check_weight",
     "closed_loop_eigenvalues",
     "design",
     "design_table1",
     "drift",
+    "finite_array",
     "lqr",
     "reduced_model",
 ]
@@ -52,6 +54,32 @@ def check_shape(name: str, a: np.ndarray, shape: tuple[int, ...]) -> None:
     """
     if a.shape != shape:
         raise ValueError(f"{name}: expected {shape} but found {a.shape}")
+
+
+def finite_array(name: str, value: object) -> np.ndarray:
+    """``value`` as a float array of finite real numbers (``TypeError`` for text, complex
+    numbers, ...: :func:`drillstring.simulation.real_array`; ``ValueError`` for NaN, inf)."""
+    from .simulation import real_array
+
+    a = real_array(name, value)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite, got {np.array2string(a.ravel(), threshold=10)}")
+    return a
+
+
+def check_weight(name: str, w: np.ndarray, definite: bool) -> None:
+    """Raise ``ValueError`` unless the weight ``w`` is symmetric and positive semi-definite
+    (``definite``: positive definite), as the quadratic cost of the LQR needs: an indefinite
+    weight rewards a deviation, and the Riccati solver would still return a "gain"."""
+    if not np.allclose(w, w.T, rtol=1e-12, atol=0.0):
+        asym = float(np.max(np.abs(w - w.T)))
+        raise ValueError(f"{name} must be symmetric: the largest |{name} - {name}^T| is {asym:.6g}")
+    lowest = float(np.min(np.linalg.eigvalsh(w)))
+    tol = 1e-12 * max(1.0, float(np.max(np.abs(w))))
+    if lowest <= 0.0 if definite else lowest < -tol:
+        kind = "positive definite" if definite else "positive semi-definite"
+        kind += " (diagonal: every entry > 0)" if definite else " (diagonal: every entry >= 0)"
+        raise ValueError(f"{name} must be {kind}: its smallest eigenvalue is {lowest:.6g}")
 
 
 def reduced_model(params: Params) -> tuple[np.ndarray, np.ndarray]:
@@ -141,21 +169,27 @@ def lqr(
     Raises
     ------
     ValueError
-        If a shape is wrong ("expected (n, m) but found (...)") or the Riccati solver fails
-        (for example (A, B) not stabilisable).
+        If a shape is wrong ("expected (n, m) but found (...)"), a value is not finite, ``Q``
+        is not symmetric positive semi-definite or ``R`` not symmetric positive definite
+        (:func:`check_weight`), or the Riccati solver fails (for example (A, B) not
+        stabilisable).
+    TypeError
+        If an argument is not real numbers.
     """
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    B = np.asarray(B, dtype=float)
+    A = np.atleast_2d(finite_array("A", A))
+    B = finite_array("B", B)
     if B.ndim == 1:
         B = B.reshape(-1, 1)
     n = A.shape[0]
     check_shape("A", A, (n, n))
     m = B.shape[1]
     check_shape("B", B, (n, m))
-    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    Q = np.atleast_2d(finite_array("Q", Q))
     check_shape("Q", Q, (n, n))
-    R = np.atleast_2d(np.asarray(R, dtype=float))
+    check_weight("Q", Q, definite=False)
+    R = np.atleast_2d(finite_array("R", R))
     check_shape("R", R, (m, m))
+    check_weight("R", R, definite=True)
     import scipy.linalg  # here, not at the top: `import drillstring` stays light
 
     try:
@@ -187,9 +221,11 @@ def design(
     ndarray, shape (5,)
         Gains such that ``V_c = K_m n omega_d - K . z`` (Eq. 21).
     """
-    q = np.asarray(q, dtype=float)
+    q = finite_array("q", q)
     Q = np.diag(q) if q.ndim == 1 else q
     check_shape("Q", Q, (5, 5))
+    if isinstance(r, (bool, np.bool_)) or not isinstance(r, (int, float, np.integer, np.floating)):
+        raise TypeError(f"r must be a number (V^-2), got {type(r).__name__} {r!r:.40}")
     A, B = reduced_model(params)
     K, _, _ = lqr(A, B, Q, [[r]])
     return K[0]
@@ -202,7 +238,7 @@ def design_table1() -> np.ndarray:
 
 def closed_loop_eigenvalues(params: Params, gains: tuple[float, ...] | np.ndarray) -> np.ndarray:
     """Eigenvalues of ``A - B K`` of the reduced model for gains ``[K1, ..., K5]``."""
-    K = np.asarray(gains, dtype=float).reshape(1, -1)
+    K = finite_array("gains", gains).reshape(1, -1)
     check_shape("gains", K, (1, 5))
     A, B = reduced_model(params)
     return np.linalg.eigvals(A - B @ K)

@@ -41,7 +41,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .lqr import check_shape, drift, reduced_model
+from .lqr import check_shape, check_weight, drift, finite_array, reduced_model
 from .params import Params
 
 __all__ = [
@@ -204,8 +204,10 @@ def design_observer(
     Raises
     ------
     ValueError
-        On a wrong shape, an unknown measurement, or when the state is not detectable from the
-        chosen measurements (for example without ``"table_angle"``).
+        On a wrong shape, an unknown measurement, a noise intensity that is not a covariance
+        (``process_noise`` symmetric positive semi-definite, ``measurement_noise`` positive
+        definite, finite), or when the state is not detectable from the chosen measurements
+        (for example without ``"table_angle"``).
     """
     a, b = observer_model(params, load_torque)
     c = measurement_matrix(params, measurements, load_torque)
@@ -216,15 +218,17 @@ def design_observer(
         if load_torque:
             w[5] = _PROCESS_NOISE["load_torque"]
     else:
-        w = np.asarray(process_noise, dtype=float)
+        w = finite_array("process_noise", process_noise)
     big_w = np.diag(w) if w.ndim == 1 else w
     check_shape("process_noise", big_w, (n, n))
+    check_weight("process_noise", big_w, definite=False)  # a covariance
     if measurement_noise is None:
         v = np.array([_MEASUREMENT_NOISE[m] for m in measurements])
     else:
-        v = np.asarray(measurement_noise, dtype=float)
+        v = finite_array("measurement_noise", measurement_noise)
     big_v = np.diag(v) if v.ndim == 1 else v
     check_shape("measurement_noise", big_v, (p, p))
+    check_weight("measurement_noise", big_v, definite=True)  # inverted in the gain
     rank = observability_rank(a, c)
     if rank < n:
         raise ValueError(
