@@ -250,3 +250,11 @@ def test_the_observer_estimate_is_drawn_with_the_bit_speed():
     estimate = lines["bit speed estimate (observer)"]
     np.testing.assert_array_equal(estimate.get_ydata(), res["bit_speed_estimate"])
     assert "LQR on observer estimate" in plot.case_title(res.config)
+
+
+def test_figures_are_not_saved_under_a_url(tmp_path, monkeypatch, open_loop):
+    # main: a local directory "s3:/bucket/figs" was created and written
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ds.ConfigError, match=r"^directory 's3://bucket/figs' is a URL"):
+        plot.plot_run(open_loop, "s3://bucket/figs")
+    assert list(tmp_path.iterdir()) == []

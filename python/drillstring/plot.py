@@ -537,7 +537,8 @@ def save_figures(
     ----------
     figures : mapping name -> Figure
     directory : path
-        Created (with its parents) if needed.
+        Created (with its parents) if needed; a local path (a URL such as ``s3://bucket/x`` is
+        a :class:`~drillstring.errors.ConfigError`, not a local directory ``s3:``).
     formats : iterable of str
         File extensions matplotlib can write (``png``, ``pdf``, ``svg``, ...).
     dpi : float
@@ -548,6 +549,9 @@ def save_figures(
         Write PNGs as palette images of at most this many colours (2-256, via Pillow), about
         a third of the size: for figures committed to a repository or sent by mail.
     """
+    from .cli import reject_url
+
+    reject_url(directory, "directory")
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     formats = list(formats)
