@@ -469,8 +469,9 @@ def check_figure_path(path: Path) -> None:
 
 def map_main(args: Any) -> int:
     """``drillstring map CONFIG``: run (or resume) every controller's sweep, write the
-    probabilities table and the heat maps. Exit code 0, or 2 if the output directory holds
-    another study; :class:`ConfigError` propagates."""
+    probabilities table and the heat maps. Exit code 0, or 2 if an output directory holds
+    another study, a file cannot be written or no case of a controller's sweep ran
+    (:func:`~drillstring.study.no_case_ran`); :class:`ConfigError` propagates."""
     import sys
 
     from .cli import reject_url

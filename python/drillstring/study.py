@@ -1442,8 +1442,9 @@ def study_main(args: Any) -> int:
 
     ``args`` has the attributes of :func:`add_study_arguments` and optionally ``quiet``
     (no progress bar). Returns the exit code: 0 when every case is on disk (failed cases are
-    results, counted in the message), 2 if the output directory holds another study.
-    :class:`ConfigError` (bad specification) propagates to the caller.
+    results, counted in the message), 2 if the output directory holds another study, a file
+    cannot be written or no case ran (every one ``invalid_config``, :func:`no_case_ran`).
+    :class:`ConfigError` (bad specification, an output URL) propagates to the caller.
     """
     study = load_study_spec(args.config)
     out = out_path(args.out, args.config)
