@@ -226,6 +226,7 @@ def test_the_observer_compensates_a_measurement_delay():
     ],
 )
 def test_a_noise_intensity_that_is_not_a_covariance_is_refused(kwargs, match):
-    # main: a negative process noise designed a "Kalman gain" without complaint
+    # main: messages of the Riccati solver ("Reordering of (A, B) failed", "Matrix r is
+    # numerically singular", ...), naming neither the argument nor what is wrong with it
     with pytest.raises(ValueError, match=match):
         design_observer(Params.table1(), **kwargs)
