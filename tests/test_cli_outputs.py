@@ -72,6 +72,7 @@ URL_CASES = [
     ("study", ["{study}"], "--out", "s3://bucket/x"),
     ("map", ["{map}"], "--out", "s3://bucket/x"),
     ("map", ["{map}", "--out", "{tmp}/m"], "--figure", "file:///tmp/map.png"),
+    ("fmu", ["paper"], "--out", "s3://bucket/plant.fmu"),
 ]
 
 
