@@ -86,12 +86,15 @@ def test_estimate_tracks_the_bit_speed_after_a_transient(runs):
     assert np.abs(err[t >= 20.0]).max() < 0.05 * W_D
 
 
-def test_the_observer_needs_its_matrices_and_checks_their_shapes():
+def test_the_observer_is_designed_in_the_core_or_given_and_checked():
     cfg = _config("lqr_observer", t_end=0.1)
     core, arrays = cfg.to_core_dict(), cfg.observer_arrays()
-    with pytest.raises(ds.ConfigError, match="controller.kind") as exc:
-        _drillcore.simulate(core)
-    assert exc.value.field == "controller.kind"
+    # Without matrices the core designs the observer: the same run as with Python's arrays
+    # (which are the core's design), never the open loop.
+    designed = _drillcore.simulate(core)["outputs"].signals()
+    given = _drillcore.simulate(core, arrays)["outputs"].signals()
+    np.testing.assert_array_equal(designed["v_c"], given["v_c"])
+    np.testing.assert_array_equal(designed["bit_speed_estimate"], given["bit_speed_estimate"])
     bad = dict(arrays, A=np.zeros((5, 5)))
     with pytest.raises(ValueError, match=r"observer\.A: expected \(6, 6\) but found \(5, 5\)"):
         _drillcore.simulate(core, bad)

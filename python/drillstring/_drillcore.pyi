@@ -92,9 +92,9 @@ def simulate(
 ) -> dict[str, Any]:
     """One run. ``observer`` (``Config.observer_arrays()``: ``A`` (6, 6), ``B`` (6,) or (6, 1),
     ``C`` (4, 6), ``L`` (6, 4), ``w`` (6,), optional ``z0`` (6,), the observer's start; default
-    the off-bottom steady state) is required for ``controller.kind = "lqr_observer"`` (else
-    ``ConfigError`` naming ``controller.kind``) and rejected for the other kinds; an empty dict
-    counts as none. Bad shapes or entries raise ``ConfigError`` (a ``ValueError``) such as
+    the off-bottom steady state) gives ``controller.kind = "lqr_observer"`` its observer;
+    without it the core designs it (``observer_design``, ``RunConfig::simulate``). It is
+    rejected for the other kinds; an empty dict counts as none. Bad shapes or entries raise ``ConfigError`` (a ``ValueError``) such as
     "observer.A: expected (6, 6) but found (5, 5)". Observer runs add
     ``signals()["bit_speed_estimate"]`` (rad/s).
 
@@ -137,6 +137,13 @@ def summary_names() -> tuple[list[str], list[str], list[tuple[str, str]]]:
 
 def batch_names() -> tuple[list[str], list[str], list[str]]:
     """Batch result columns (floats, counts) and the signals a batch series can keep."""
+
+def observer_design(config: dict[str, Any]) -> dict[str, Any]:
+    """The core's observer of an ``lqr_observer`` configuration (``RunConfig::observer``):
+    ``A`` (6, 6), ``B`` (6, 1), ``C`` (4, 6), ``L`` (6, 4), ``w`` (6,) and, for
+    ``controller.period`` T > 0, ``period`` (T, the discrete gain's); empty for other kinds.
+    A design that fails raises ``ConfigError`` naming ``controller.kind``."""
+    ...
 
 def simulate_batch(
     base: dict[str, Any],

@@ -473,24 +473,26 @@ class Config:
         return _flat(self.to_dict())
 
     def observer_arrays(self) -> dict[str, np.ndarray]:
-        """Observer matrices for ``lqr_observer`` (empty dict for other kinds).
+        """Observer matrices for ``lqr_observer`` (empty dict for other kinds), as the core
+        designs them (``RunConfig::observer``, the gains a Rust run of this configuration
+        uses bit for bit).
 
         Keys ``A`` (n, n), ``B`` (n, 1), ``C`` (p, n), ``L`` (n, p), ``w`` (n,): the observer
         ``dzhat/dt = A zhat + B u + w + L (y - C zhat)`` of :mod:`drillstring.observer` with
         its default measurements (table angle, table speed, current, top torque, as deviations)
         and the load-torque state; the controller uses ``zhat[:5]``. With
         ``controller.period`` T > 0, ``L`` is the gain of the discrete estimator designed for T
-        and the key ``period`` holds T (:func:`~drillstring.observer.design_observer`).
+        and the key ``period`` holds T. :func:`~drillstring.observer.design_observer` (scipy)
+        computes the same gains independently (``tests/test_observer_design.py``: equal to
+        1e-9 relative).
         """
         if self.controller.kind != "lqr_observer":
             return {}
-        from .observer import design_observer, observer_drift
+        from . import _drillcore
 
-        period = self.controller.period
-        a, b, c, gain = design_observer(self.params, period=period or None)
-        out = {"A": a, "B": b, "C": c, "L": gain, "w": observer_drift(self.params)}
-        if period > 0:
-            out["period"] = np.array(period)
+        out = dict(_drillcore.observer_design(self.to_core_dict()))
+        if "period" in out:
+            out["period"] = np.array(out["period"])
         return out
 
 

@@ -25,9 +25,9 @@ use pyo3::types::{PyDict, PyList};
 use convert::{config_err, model_err, run_config, table, table_to_py};
 
 /// Runs one simulation; returns a dict of numpy arrays and plain values (see `_drillcore.pyi`).
-/// `observer` (the matrices of `Config.observer_arrays()`) is required for
-/// `controller.kind = "lqr_observer"` and rejected for the other kinds (an empty dict counts as
-/// none).
+/// For `controller.kind = "lqr_observer"`, `observer` holds the observer's matrices (those of
+/// `Config.observer_arrays()`, or any others); without it the core designs the observer
+/// (`RunConfig::simulate`). Other kinds reject `observer` (an empty dict counts as none).
 #[pyfunction]
 #[pyo3(signature = (config, observer=None))]
 fn simulate<'py>(
@@ -37,32 +37,23 @@ fn simulate<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let cfg = run_config(config)?;
     let formation = resolve(&batch::config_formation(config)?, &cfg.params);
-    let (params, mut opts) = (cfg.params, cfg.model_options());
     let observer = observer.filter(|o| !o.is_empty());
     let sim = match (cfg.observer_gains(), observer) {
-        (None, None) => interrupt::detached(py, |cancel| {
-            opts.cancel = cancel;
-            model::simulate_formation(&params, &opts, &formation)
-        })?,
+        (_, None) => interrupt::detached(py, |cancel| cfg.simulate(&formation, cancel))?,
         (Some(k), Some(obs)) => {
             let obs = observer::observer_config(obs, k)?;
+            let (params, mut opts) = (cfg.params, cfg.model_options());
             interrupt::detached(py, |cancel| {
                 opts.cancel = cancel;
                 model::simulate_observed_formation(&params, &opts, &formation, &obs)
             })?
         }
-        (gains, _) => {
-            let message = match gains {
-                Some(_) => "controller.kind = 'lqr_observer' needs the observer matrices: \
-                            simulate(config, observer) with observer = Config.observer_arrays() \
-                            (keys A, B, C, L, w)"
-                    .to_string(),
-                None => format!(
-                    "observer matrices were given but controller.kind = '{}' does not use \
-                     them; set controller.kind = 'lqr_observer' or pass observer=None",
-                    cfg.controller.kind.name()
-                ),
-            };
+        (None, Some(_)) => {
+            let message = format!(
+                "observer matrices were given but controller.kind = '{}' does not use \
+                 them; set controller.kind = 'lqr_observer' or pass observer=None",
+                cfg.controller.kind.name()
+            );
             let e =
                 drillcore::config::ConfigError::value("controller.kind", message, "lqr_observer");
             return Err(config_err(py, &e));
@@ -295,6 +286,7 @@ fn _drillcore(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(summary_names, m)?)?;
     m.add_function(wrap_pyfunction!(batch_names, m)?)?;
     m.add_function(wrap_pyfunction!(batch::simulate_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(observer::observer_design, m)?)?;
     m.add_class::<outputs::Outputs>()?;
     m.add_class::<simulator::PySimulator>()?;
     m.add_class::<simulator::PyMeasurement>()?;

@@ -1,13 +1,44 @@
-//! The observer dict of `simulate(config, observer)` → the core's [`ObserverController`].
+//! The observer dict of `simulate(config, observer)` → the core's [`ObserverController`], and
+//! back: the core's design of a configuration as that dict (`observer_design`).
 
 use drillcore::config::ConfigError;
 use drillcore::model::observer::{matrix_from_row_major, N_MEAS, N_OBS};
 use drillcore::model::{ModelError, ObserverController, ObserverError, ObserverStart};
-use numpy::{PyArrayDyn, PyArrayMethods};
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
-use crate::convert::{config_err, model_err};
+use crate::convert::{config_err, model_err, run_config};
+
+/// The core's observer of an `lqr_observer` configuration (`RunConfig::observer`) as the dict
+/// `Config.observer_arrays()` returns: `A (6, 6)`, `B (6, 1)`, `C (4, 6)`, `L (6, 4)`, `w (6,)`
+/// and, for a sample period T > 0, `period` (T); empty for the other kinds.
+#[pyfunction]
+pub fn observer_design<'py>(
+    py: Python<'py>,
+    config: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = run_config(config)?;
+    let out = PyDict::new(py);
+    let Some(o) = cfg.observer().map_err(|e| model_err(py, &e))? else {
+        return Ok(out);
+    };
+    let matrix = |rows: usize, cols: usize, column_major: &[f64]| {
+        let row_major: Vec<f64> = (0..rows * cols)
+            .map(|i| column_major[(i % cols) * rows + i / cols])
+            .collect();
+        PyArray1::from_vec(py, row_major).reshape([rows, cols])
+    };
+    out.set_item("A", matrix(N_OBS, N_OBS, o.a.as_slice())?)?;
+    out.set_item("B", matrix(N_OBS, 1, o.b.as_slice())?)?;
+    out.set_item("C", matrix(N_MEAS, N_OBS, o.c.as_slice())?)?;
+    out.set_item("L", matrix(N_OBS, N_MEAS, o.l.as_slice())?)?;
+    out.set_item("w", PyArray1::from_slice(py, o.w.as_slice()))?;
+    if o.design_period > 0.0 {
+        out.set_item("period", o.design_period)?;
+    }
+    Ok(out)
+}
 
 /// Keys of the observer dict.
 const KEYS: [&str; 7] = ["A", "B", "C", "L", "w", "z0", "period"];

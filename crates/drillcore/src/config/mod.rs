@@ -19,9 +19,12 @@
 //! assert!(err.message.contains("rad/s, not rpm"));
 //! ```
 //!
-//! [`RunConfig::model_options`] turns a configuration into the model's [`ModelOptions`].
+//! [`RunConfig::model_options`] turns a configuration into the model's [`ModelOptions`];
+//! [`RunConfig::simulate`] runs it with the controller it names (`lqr_observer` with the
+//! observer designed in the core, [`RunConfig::observer`]).
 //! How to add a parameter or an option: `docs/configuration.md`.
 
+mod run;
 pub mod schema;
 #[cfg(feature = "serde")]
 mod serde_impl;
@@ -572,8 +575,10 @@ impl RunConfig {
         }
     }
 
-    /// The motor voltage law; for `lqr_observer` the law is applied to the observer's
-    /// estimate, so this is the open loop and [`RunConfig::observer_gains`] holds the gains.
+    /// The motor voltage law of the options; for `lqr_observer` the law is applied to the
+    /// observer's estimate, which the options cannot hold, so this is the open loop and
+    /// [`RunConfig::observer`] holds the observer: run such a configuration with
+    /// [`RunConfig::simulate`], never with the options alone.
     pub fn controller_law(&self) -> Controller {
         let c = &self.controller;
         match c.kind {
@@ -616,7 +621,8 @@ impl RunConfig {
         d
     }
 
-    /// The model's run options for this configuration.
+    /// The model's run options for this configuration. For `lqr_observer` they hold the open
+    /// loop ([`RunConfig::controller_law`]): the observer-based run is [`RunConfig::simulate`].
     pub fn model_options(&self) -> ModelOptions {
         let w = &self.wall;
         let s = &self.solver;

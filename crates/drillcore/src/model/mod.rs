@@ -154,6 +154,9 @@ impl ModelError {
                 );
                 c
             }
+            ModelError::InvalidObserver(o @ ObserverError::Design { .. }) => {
+                ConfigError::value("controller.kind", o.to_string(), "a designable observer")
+            }
             ModelError::InvalidObserver(o) => {
                 let key = format!("observer.{}", o.name());
                 let mut c = ConfigError::value(&key, o.to_string(), "see the message");

@@ -161,6 +161,17 @@ impl Schedule {
         total
     }
 
+    /// The rate dv/dt at `t` (right derivative at a point; 0 when empty, outside the points
+    /// and between the steps of a stepped schedule, whose jumps have no finite rate).
+    pub fn rate(&self, t: f64) -> f64 {
+        let (ts, v) = (&self.t[..self.n], &self.v[..self.n]);
+        let k = ts.partition_point(|&ti| ti <= t);
+        if k == 0 || k == self.n || self.interpolation == Interpolation::Step {
+            return 0.0;
+        }
+        (v[k] - v[k - 1]) / (ts[k] - ts[k - 1])
+    }
+
     /// The kink times t_i (empty for the constant).
     pub fn kinks(&self) -> &[f64] {
         &self.t[..self.n]
@@ -291,6 +302,24 @@ mod tests {
         assert_eq!(s.value(2.0, 9.0), 4.0);
         assert_eq!(s.value(5.0, 9.0), 6.0);
         assert_eq!(Schedule::CONSTANT.value(5.0, 9.0), 9.0);
+    }
+
+    /// The rate is the slope of the value: a central difference inside each piece.
+    #[test]
+    fn the_rate_is_the_derivative_of_the_value() {
+        let s = ramp();
+        for t in [0.5, 1.5, 2.9, 3.5] {
+            let h = 1e-6;
+            let slope = (s.value(t + h, 0.0) - s.value(t - h, 0.0)) / (2.0 * h);
+            assert!((s.rate(t) - slope).abs() < 1e-6, "t = {t}");
+        }
+        assert_eq!(s.rate(1.0), 2.0);
+        let stepped = Schedule {
+            interpolation: Interpolation::Step,
+            ..s
+        };
+        assert_eq!(stepped.rate(2.0), 0.0);
+        assert_eq!(Schedule::CONSTANT.rate(2.0), 0.0);
     }
 
     #[test]

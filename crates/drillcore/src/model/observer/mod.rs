@@ -1,6 +1,7 @@
 //! Observer-based state feedback inside the integration loop: Eq. 21 applied to the estimate of
-//! a Luenberger observer (a steady-state Kalman filter, designed in Python by
-//! `drillstring.observer.design_observer`) that sees surface measurements only.
+//! a Luenberger observer (a steady-state Kalman filter, designed in the core by
+//! [`ObserverController::design`], [`design`]; Python's scipy `design_observer` is its
+//! independent check) that sees surface measurements only.
 //!
 //! The observer state is that of the reduced model (Eqs. 18–20) augmented with the load torque
 //! on the bit ([`zidx`]):
@@ -18,9 +19,16 @@
 //! (table angle and speed deviations, motor current, top torque). The observer and the law are
 //!
 //! ```text
-//! ẑ' = A ẑ + B u + w + L (y − C ẑ),     u = V_c − K_m n ω_d = −K · ẑ\[:5\],
+//! ẑ' = A ẑ + B u + w + L (y − C ẑ) + r(t),     u = V_c − K_m n ω_d = −K · ẑ\[:5\],
 //! V_c = K_m n ω_d − K_1 ẑ_1 − K_2 ẑ_2 − K_3 ẑ_3 − K_4 ẑ_4 − K_5 ẑ_5
 //! ```
+//!
+//! **Reference frame** ([`reference_term`]): every deviation is taken from the setpoint of the
+//! same instant, ω_d(t) and ∫ω_d of the `[setpoint]` schedule (constant: the parameters' ω_d).
+//! With a time-varying ω_d the deviations φ̇_rt − ω_d and φ̇ − ω_d change by −ω̇_d, and the
+//! table damping −c_rt ω_d / J_d of w with ω_d; A, B, C, L and w are designed at the
+//! parameters' ω_d, so the run adds
+//! r(t) = −ω̇_d(t) (e₃ + e₄) − c_rt (ω_d(t) − ω_d) / J_d e₃ (zero for a constant ω_d).
 //!
 //! with the Eq. 21 gains K. [`ObservedDrillstring`] integrates the 11 model states and the
 //! [`N_OBS`] observer states together (`System<17>`); it delegates the events and jumps of the
@@ -29,8 +37,8 @@
 //!
 //! **Start of the observer** ([`ObserverStart`]): by default the observer has been running
 //! while the string turned off bottom and has converged to that steady state, so ẑ(0) holds the
-//! true initial deviations (the wind-up −c_v ω_d / k_T, the table angle, zero speed errors, the
-//! off-bottom current) and τ(0) = c_v ω_d, the off-bottom load; the torque on bit that appears
+//! true initial deviations from the setpoint of t = 0 (the wind-up −c_v ω_d(0) / k_T, the table
+//! angle, zero speed errors, the off-bottom current) and τ(0) = c_v ω_d(0), the off-bottom load; the torque on bit that appears
 //! when the bit is put on bottom at t = 0 is unknown to it. [`ObserverStart::Zero`] starts from
 //! ẑ = 0 instead (a cold start), [`ObserverStart::Given`] from any vector.
 
@@ -40,6 +48,9 @@ use nalgebra::{SMatrix, SVector};
 use thiserror::Error;
 
 use crate::integrate::{self, Direction, Jump, Stats, System};
+
+pub mod design;
+mod riccati;
 
 use super::contact::WallContact;
 use super::drive::{ControlError, SampledLaw};
@@ -120,13 +131,26 @@ pub enum ObserverError {
         /// The rejected value.
         value: f64,
     },
+    /// The observer gain of `controller.kind = "lqr_observer"` cannot be designed
+    /// ([`ObserverController::design`]).
+    #[error(
+        "controller.kind = \"lqr_observer\": the observer gain cannot be designed for \
+         controller.period = {period} s: {reason}"
+    )]
+    Design {
+        /// The sample period designed for, s (0: the continuous observer).
+        period: f64,
+        /// Why: no stabilising Riccati solution, a singular matrix, a non-finite result.
+        reason: String,
+    },
 }
 
 impl ObserverError {
-    /// Name of the rejected matrix (`A`, `B`, `C`, `L`, `w`, `z0`).
+    /// Name of the rejected matrix (`A`, `B`, `C`, `L`, `w`, `z0`); `L` for a failed design.
     pub fn name(&self) -> &'static str {
         match self {
             ObserverError::Shape { name, .. } | ObserverError::NonFinite { name, .. } => name,
+            ObserverError::Design { .. } => "L",
         }
     }
 }
@@ -276,34 +300,48 @@ impl ObserverController {
     }
 }
 
-/// The measurements of [`meas`] from the true (internal) model state at time `t`.
+/// The measurements of [`meas`] from the true (internal) model state at time `t`, as
+/// deviations from the setpoint of `t` (ω_d(t), ∫ω_d).
 #[inline]
 pub fn measurements(model: &Model, t: f64, x: &State) -> Measurements {
-    let w = model.params.omega_d;
+    let sp = model.options.setpoints.at(&model.params, t);
     Measurements::new(
-        x[idx::PHI_RT] - w * t,
-        x[idx::PHI_RT_DOT] - w,
+        x[idx::PHI_RT] - sp.angle,
+        x[idx::PHI_RT_DOT] - sp.omega_d,
         x[idx::CURRENT],
         model.derived.k_t * (x[idx::PHI_RT] - x[idx::PHI]),
     )
 }
 
 /// The true value of ẑ at (t, x) in the observer's convention: the deviations of the reduced
-/// model and τ = T + c_v ω_d (TOB of Eq. 11 plus the viscous torque at ω_d; the drag, elastic
-/// and wall moments of Eq. 3 are not part of it). For comparing the estimate with the truth.
+/// model from the setpoint of `t` and τ = T + c_v ω_d(t) (TOB of Eq. 11 plus the viscous
+/// torque at ω_d; the drag, elastic and wall moments of Eq. 3 are not part of it). For
+/// comparing the estimate with the truth.
 pub fn reduced_state(model: &Model, t: f64, x: &State) -> ObserverVector {
-    let w = model.params.omega_d;
+    let sp = model.options.setpoints.at(&model.params, t);
     let tob = accelerations(model, t, x, 0.0, WallContact::Free)
         .forces
         .tob;
     ObserverVector::new(
         x[idx::PHI] - x[idx::PHI_RT],
-        x[idx::PHI_RT] - w * t,
-        x[idx::PHI_RT_DOT] - w,
-        x[idx::PHI_DOT] - w,
+        x[idx::PHI_RT] - sp.angle,
+        x[idx::PHI_RT_DOT] - sp.omega_d,
+        x[idx::PHI_DOT] - sp.omega_d,
         x[idx::CURRENT],
-        tob + model.derived.c_v * w,
+        tob + model.derived.c_v * sp.omega_d,
     )
+}
+
+/// The term r the reference adds to the observer model at a setpoint ω_d of rate ω̇_d
+/// (module documentation): r = −ω̇_d (e₃ + e₄) − c_rt (ω_d − ω_d⁰) / J_d e₃, with ω_d⁰ the
+/// parameters' ω_d at which w is designed. Zero for a constant ω_d = ω_d⁰.
+#[inline]
+pub fn reference_term(model: &Model, omega_d: f64, rate: f64) -> ObserverVector {
+    let p = &model.params;
+    let mut r = ObserverVector::zeros();
+    r[zidx::TABLE_SPEED] = -rate - p.c_rt * (omega_d - p.omega_d) / model.derived.j_drive;
+    r[zidx::BIT_SPEED] = -rate;
+    r
 }
 
 /// The drillstring with the observer-based controller: `System<17>` (model, then ẑ).
@@ -313,8 +351,6 @@ pub struct ObservedDrillstring {
     pub inner: Drillstring,
     /// Observer and gains.
     pub observer: ObserverController,
-    /// K_m n ω_d, V.
-    open_loop_voltage: f64,
 }
 
 impl ObservedDrillstring {
@@ -326,13 +362,7 @@ impl ObservedDrillstring {
     /// Wraps a hybrid system (e.g. one of [`Drillstring::with_formation`]); its controller is
     /// unused.
     pub fn wrap(inner: Drillstring, observer: ObserverController) -> Self {
-        let m = &inner.model;
-        let open_loop_voltage = m.derived.n_k_m * m.params.omega_d;
-        Self {
-            inner,
-            observer,
-            open_loop_voltage,
-        }
+        Self { inner, observer }
     }
 
     /// The model part of `y`.
@@ -347,10 +377,17 @@ impl ObservedDrillstring {
         y.fixed_rows::<N_OBS>(N_MODEL).into_owned()
     }
 
-    /// Motor voltage V_c = K_m n ω_d − K · ẑ\[:5\], V.
+    /// ω_d(t), rad/s.
     #[inline]
-    pub fn voltage(&self, z: &ObserverVector) -> f64 {
-        self.open_loop_voltage + self.observer.input(z)
+    pub fn omega_d(&self, t: f64) -> f64 {
+        let m = &self.inner.model;
+        m.options.setpoints.at(&m.params, t).omega_d
+    }
+
+    /// Motor voltage V_c = K_m n ω_d(t) − K · ẑ\[:5\], V.
+    #[inline]
+    pub fn voltage(&self, t: f64, z: &ObserverVector) -> f64 {
+        self.inner.model.derived.n_k_m * self.omega_d(t) + self.observer.input(z)
     }
 
     /// ẑ(0) for the model's initial state (see [`ObserverStart`]).
@@ -360,7 +397,7 @@ impl ObservedDrillstring {
             ObserverStart::OffBottom => {
                 // The true deviations without the torque on bit (not yet seen at t = 0).
                 let mut z = reduced_state(m, 0.0, &m.initial_state());
-                z[zidx::LOAD_TORQUE] = m.derived.c_v * m.params.omega_d;
+                z[zidx::LOAD_TORQUE] = m.derived.c_v * self.omega_d(0.0);
                 z
             }
             ObserverStart::Zero => ObserverVector::zeros(),
@@ -386,8 +423,20 @@ impl System<N_OBSERVED> for ObservedDrillstring {
         let z = Self::estimate(y);
         let u = self.observer.input(&z);
         let m = &self.inner.model;
-        let dx = accelerations(m, t, &x, self.open_loop_voltage + u, self.inner.contact()).dy;
-        let dz = self.observer.derivative(&z, u, &measurements(m, t, &x));
+        let setpoints = &m.options.setpoints;
+        let omega_d = setpoints.at(&m.params, t).omega_d;
+        let dx = accelerations(
+            m,
+            t,
+            &x,
+            m.derived.n_k_m * omega_d + u,
+            self.inner.contact(),
+        )
+        .dy;
+        let mut dz = self.observer.derivative(&z, u, &measurements(m, t, &x));
+        if !setpoints.omega_d.is_empty() {
+            dz += reference_term(m, omega_d, setpoints.omega_d.rate(t));
+        }
         dy.fixed_rows_mut::<N_MODEL>(0).copy_from(&dx);
         dy.fixed_rows_mut::<N_OBS>(N_MODEL).copy_from(&dz);
     }
@@ -446,6 +495,10 @@ pub struct SampledObserver {
     z: ObserverVector,
     period: f64,
     n_k_m: f64,
+    /// The plant's model, for the reference term r ([`reference_term`]).
+    model: Model,
+    /// Whether ω_d follows a schedule (else r = 0).
+    scheduled: bool,
     /// ω_d + ẑ_4 at the last sample, rad/s.
     estimate: Option<f64>,
     /// Whether L is the discrete gain (`design_period = period`).
@@ -522,6 +575,8 @@ impl SampledObserver {
             z,
             period,
             n_k_m: model.derived.n_k_m,
+            model: *model,
+            scheduled: !model.options.setpoints.omega_d.is_empty(),
             estimate: None,
             discrete,
             timing,
@@ -536,6 +591,27 @@ impl SampledObserver {
     /// and d the compensated delay (`delay_samples`).
     pub fn estimate(&self) -> &ObserverVector {
         &self.z
+    }
+
+    /// The reference term r ([`reference_term`]) over the interval from sample j to j + 1: at
+    /// ω_d(t_j) with the secant rate (ω_d(t_{j+1}) − ω_d(t_j)) / T, exact on a linear piece of
+    /// the schedule. Both samples must have been taken.
+    fn reference(&self, j: usize) -> ObserverVector {
+        let depth = self.reference.len();
+        let (now, next) = (
+            self.reference[j % depth].1,
+            self.reference[(j + 1) % depth].1,
+        );
+        reference_term(&self.model, now, (next - now) / self.period)
+    }
+
+    /// w + r over the interval from sample j to j + 1 (w alone for a constant ω_d).
+    fn drift(&self, j: usize) -> ObserverVector {
+        if self.scheduled {
+            self.observer.w + self.reference(j)
+        } else {
+            self.observer.w
+        }
     }
 
     /// The delay d the observer compensates, in samples: with a gain designed for the sample
@@ -569,6 +645,10 @@ impl SampledLaw for SampledObserver {
         );
         let o = &self.observer;
         let u = if self.delay == 0 {
+            // The prediction made at sample k − 1 did not know ω_d(t_k) yet.
+            if self.scheduled && k > 0 {
+                self.z += self.gamma * self.reference(k - 1);
+            }
             let u = o.input(&self.z);
             self.estimate = Some(sp.omega_d + self.z[zidx::BIT_SPEED]);
             self.z = if self.discrete {
@@ -580,17 +660,22 @@ impl SampledLaw for SampledObserver {
         } else {
             // The measurement of sample k − d updates the estimate of that sample (before
             // sample d there is none), which is then predicted forward to sample k.
-            if k >= self.delay {
+            let d = self.delay;
+            if k >= d {
                 let u_then = self.inputs.pop_front().unwrap_or(0.0);
-                self.z = self.phi * self.z
-                    + self.gamma * (o.b * u_then + o.w)
-                    + o.l * (y - o.c * self.z);
+                let w = self.drift(k - d);
+                let o = &self.observer;
+                self.z =
+                    self.phi * self.z + self.gamma * (o.b * u_then + w) + o.l * (y - o.c * self.z);
             }
+            // The inputs left are those of the samples from `first` on.
+            let first = if k >= d { k + 1 - d } else { 0 };
             let mut now = self.z;
-            for &u_since in &self.inputs {
-                now = self.phi * now + self.gamma * (o.b * u_since + o.w);
+            for (i, &u_since) in self.inputs.iter().enumerate() {
+                let w = self.drift(first + i);
+                now = self.phi * now + self.gamma * (self.observer.b * u_since + w);
             }
-            let u = o.input(&now);
+            let u = self.observer.input(&now);
             self.estimate = Some(sp.omega_d + now[zidx::BIT_SPEED]);
             self.inputs.push_back(u);
             u
@@ -634,12 +719,11 @@ pub fn simulate_observed_formation(
     let inner = Drillstring::with_formation(params, &opts, formation)?;
     let times = output_times(opts.t_end, opts.output_dt);
     let mut sim = Simulation::with_capacity(times.len(), inner.model.f_bar);
-    let omega_d = params.omega_d;
     let (sys, acc, result) = run_continuous(inner, observer, &times, &mut |s, t, y| {
         let z = ObservedDrillstring::estimate(y);
         let x = ObservedDrillstring::model_state(y);
-        let estimate = omega_d + z[zidx::BIT_SPEED];
-        let out = sample(&s.inner, t, &x, s.voltage(&z));
+        let estimate = s.omega_d(t) + z[zidx::BIT_SPEED];
+        let out = sample(&s.inner, t, &x, s.voltage(t, &z));
         sim.record_estimated(&s.inner, &x, &out, estimate);
         out
     });
@@ -680,7 +764,7 @@ pub fn simulate_observed_summary(
             &s.inner,
             t,
             &ObservedDrillstring::model_state(y),
-            s.voltage(&z),
+            s.voltage(t, &z),
         );
         on_sample(index, &x);
         index += 1;
