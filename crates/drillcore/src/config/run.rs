@@ -13,7 +13,7 @@
 //! assert!(sim.failure.is_none());
 //! // The voltage is the observer-based law's, not the open loop's K_m n ω_d.
 //! let open = cfg.derived().n_k_m * cfg.params.omega_d;
-//! assert!(sim.signals.v_c.iter().any(|&v| (v - open).abs() > 1.0));
+//! assert!(sim.signals().v_c.iter().any(|&v| (v - open).abs() > 1.0));
 //! ```
 
 use super::{ControllerKind, RunConfig};
