@@ -54,6 +54,8 @@ class Runs:
     console: str
     #: The start-up ramp (examples/startup_ramp_*.toml), open loop and LQR.
     ramp: dict[str, Result]
+    #: examples/startup_ramp_observer.toml, the observer continuous and sampled at 100 Hz.
+    observer_ramp: dict[str, Result]
     #: examples/observer_sensors.toml: (period, delay, noise scale, gain) -> run.
     sensors: dict[tuple[float, float, float, str], Result]
     #: What the Python block of docs/controllers.md before its output block prints.
@@ -92,6 +94,7 @@ class Runs:
                 kind: ds.simulate(ds.load(EXAMPLES / f"startup_ramp_{kind}.toml"))
                 for kind in ("open_loop", "lqr")
             },
+            observer_ramp=observer_ramp_runs(),
             sensors=sensors,
             controllers_output=_doc_code_output(
                 ROOT / "docs/controllers.md", "controllers-lqr-output"
@@ -100,6 +103,15 @@ class Runs:
 
 
 _NOISY = ("table_angle", "table_speed", "current", "top_torque")
+
+
+def observer_ramp_runs() -> dict[str, Result]:
+    """examples/startup_ramp_observer.toml sampled as given (100 Hz) and continuous."""
+    sampled = ds.load(EXAMPLES / "startup_ramp_observer.toml")
+    return {
+        "continuous": ds.simulate(sampled.replace({"controller.period": 0.0})),
+        "sampled": ds.simulate(sampled),
+    }
 
 
 def _doc_code_output(path: Path, block: str) -> str:
@@ -307,6 +319,42 @@ def ramp_table(r: Runs) -> str:
     return "\n".join(rows) + "\n"
 
 
+def observer_ramp_table(r: Runs) -> str:
+    """docs/manoeuvres.md: the observer-based LQR on the start-up ramp."""
+    c, s = r.observer_ramp["continuous"], r.observer_ramp["sampled"]
+    rows = [
+        "| examples/startup_ramp_observer.toml | continuous observer | sampled at 100 Hz |",
+        "| --- | --- | --- |",
+    ]
+
+    def both(f: Callable[[Result], str]) -> str:
+        return f"{f(c)} | {f(s)} |"
+
+    def error(x: Result) -> np.ndarray:
+        return np.abs(x["bit_speed_estimate"] - x["bit_speed"])
+
+    def worst(x: Result) -> str:
+        e = error(x)
+        return f"{e.max():.2f} rad/s at t = {x.t[e.argmax()]:.2f} s"
+
+    def span(name: str, scale: float, unit: str) -> Callable[[Result], str]:
+        return lambda x: _minus(f"{x[name].min() / scale:.1f} … {x[name].max() / scale:.1f} {unit}")
+
+    rows += [
+        "| bit-speed estimate at t = 0 (true: ω_d(0) = 2 rad/s) | "
+        + both(lambda x: f"{x['bit_speed_estimate'][0]:.3f} rad/s"),
+        "| largest estimate error | " + both(worst),
+        "| largest estimate error after t = 1 s | "
+        + both(lambda x: f"{error(x)[x.t > 1.0].max():.2f} rad/s"),
+        "| table speed | " + both(span("table_speed", 1.0, "rad/s")),
+        "| motor current | " + both(span("current", 1.0, "A")),
+        "| bit stuck, share of the 30 s | "
+        + both(lambda x: f"{100 * x.summary['stick_fraction']:.1f} %"),
+        "| bit bounce | " + both(lambda x: f"{x.summary['n_lift_offs']} lift-offs"),
+    ]
+    return "\n".join(rows) + "\n"
+
+
 def sensor_table(r: Runs) -> str:
     """docs/manoeuvres.md: the observer-based LQR on noisy, delayed measurements."""
     rows = [
@@ -345,6 +393,7 @@ BLOCKS: dict[str, Callable[[Runs], str]] = {
     "paper-open-loop": open_loop_prose,
     "paper-lqr": lqr_prose,
     "ramp-table": ramp_table,
+    "observer-ramp-table": observer_ramp_table,
     "sensor-table": sensor_table,
     "controllers-lqr-output": controllers_lqr_output,
 }

@@ -160,7 +160,8 @@ def test_a_gain_designed_for_the_sample_period_tracks_at_100_hz():
     cfg = Config.paper("lqr_observer").replace({"controller.period": 0.01, "run.dt": 0.01})
     arrays = cfg.observer_arrays()
     assert float(arrays["period"]) == 0.01
-    np.testing.assert_array_equal(arrays["L"], gain)
+    # The core's design (Config.observer_arrays) is scipy's to 1e-9 (test_observer_design.py).
+    assert np.abs(arrays["L"] - gain).max() < 1e-9 * np.abs(gain).max()
 
     def rms(res: Result) -> float:
         return float(np.sqrt(np.mean((res["bit_speed_estimate"] - res["bit_speed"]) ** 2)))

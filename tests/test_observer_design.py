@@ -25,8 +25,11 @@ def _relative(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.abs(a - b).max() / np.abs(b).max())
 
 
+PARAMS = [{}, {"c_rt": 50.0, "omega_d": 8.0}, {"k_c": 1e8, "l_3": 3000.0}]
+
+
 @pytest.mark.parametrize("period", [0.0, 0.001, 0.002, 0.01, 0.05])
-@pytest.mark.parametrize("params", [{}, {"c_rt": 50.0, "omega_d": 8.0}, {"k_c": 1e8, "l_3": 3000.0}])
+@pytest.mark.parametrize("params", PARAMS)
 def test_core_design_equals_scipy(period, params):
     cfg = _config(period, **params)
     core = _drillcore.observer_design(cfg.to_core_dict())

@@ -94,9 +94,9 @@ def simulate(
     ``C`` (4, 6), ``L`` (6, 4), ``w`` (6,), optional ``z0`` (6,), the observer's start; default
     the off-bottom steady state) gives ``controller.kind = "lqr_observer"`` its observer;
     without it the core designs it (``observer_design``, ``RunConfig::simulate``). It is
-    rejected for the other kinds; an empty dict counts as none. Bad shapes or entries raise ``ConfigError`` (a ``ValueError``) such as
-    "observer.A: expected (6, 6) but found (5, 5)". Observer runs add
-    ``signals()["bit_speed_estimate"]`` (rad/s).
+    rejected for the other kinds; an empty dict counts as none. Bad shapes or entries raise
+    ``ConfigError`` (a ``ValueError``) such as "observer.A: expected (6, 6) but found (5, 5)".
+    Observer runs add ``signals()["bit_speed_estimate"]`` (rad/s).
 
     Returns ``t`` (n,), ``state_names``, ``outputs`` (an :class:`Outputs`: ``states()``
     (n, 11) and ``signals()``, computed when called), ``events`` (columnar dict: ``kind`` in
