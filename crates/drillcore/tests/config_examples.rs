@@ -37,7 +37,12 @@ fn every_example_runs_with_the_controller_it_names() {
     for path in examples().iter().filter(|p| !is_spec(p)) {
         let cfg = short(RunConfig::from_toml_file(path).unwrap());
         let sim = cfg.simulate(&Formation::Homogeneous, None).unwrap();
-        assert!(sim.failure.is_none(), "{}: {:?}", path.display(), sim.failure);
+        assert!(
+            sim.failure.is_none(),
+            "{}: {:?}",
+            path.display(),
+            sim.failure
+        );
         let signals = sim.signals();
         let observer = cfg.controller.kind == ControllerKind::LqrObserver;
         assert_eq!(cfg.observer().unwrap().is_some(), observer);
@@ -69,7 +74,11 @@ fn the_continuous_and_sampled_observers_run_from_a_config() {
         let signals = sim.signals();
         let (bit, est) = (&signals.bit_speed, &signals.bit_speed_estimate);
         assert!((est[0] - bit[0]).abs() < 1e-9);
-        let worst = bit.iter().zip(est).map(|(b, e)| (b - e).abs()).fold(0.0, f64::max);
+        let worst = bit
+            .iter()
+            .zip(est)
+            .map(|(b, e)| (b - e).abs())
+            .fold(0.0, f64::max);
         assert!(worst < 5.0, "T = {period}: {worst}");
     }
 }

@@ -53,9 +53,12 @@ pub const MEASUREMENT_NOISE: [f64; N_MEAS] = [1e-6, 1e-4, 1e-2, 1e2];
 type ObsMatrix = SMatrix<f64, N_OBS, N_OBS>;
 type OutMatrix = SMatrix<f64, N_MEAS, N_OBS>;
 
+/// A Riccati solver of [`riccati`](super::riccati) on dynamic matrices: X from (A, G, H).
+type Solver = fn(&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>) -> Result<DMatrix<f64>, RiccatiError>;
+
 /// X of a Riccati equation of the n × n (A, G, H), solved on dynamic matrices.
 fn riccati(
-    solve: fn(&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>) -> Result<DMatrix<f64>, RiccatiError>,
+    solve: Solver,
     a: &ObsMatrix,
     g: &ObsMatrix,
     h: &ObsMatrix,

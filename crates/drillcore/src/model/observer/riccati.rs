@@ -239,6 +239,42 @@ mod tests {
         }
     }
 
+    /// Random systems (A unstable in general, G = B Bᵀ of rank 2, H ≻ 0): the returned X is
+    /// symmetric positive semi-definite, its residual is round-off and its closed loop stable,
+    /// all computed here independently of the solver's own check.
+    #[test]
+    fn random_systems_give_stabilising_solutions() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        let mut random = |r: usize, c: usize, scale: f64| {
+            Mat::from_fn(r, c, |_, _| scale * (2.0 * rng.random::<f64>() - 1.0))
+        };
+        for _ in 0..50 {
+            let n = 5;
+            let a = random(n, n, 2.0);
+            let b = random(n, 2, 1.0);
+            let c = random(n, n, 1.0);
+            let g = &b * b.transpose();
+            let h = c.transpose() * &c + Mat::identity(n, n) * 1e-3;
+            let x = solve_care(&a, &g, &h).unwrap();
+            let ax = a.transpose() * &x;
+            let res = (&ax + ax.transpose() - &x * &g * &x + &h).norm();
+            assert!(res <= 1e-10 * (x.norm() * (a.norm() + g.norm() * x.norm()) + h.norm()));
+            assert!((&x - x.transpose()).norm() <= 1e-12 * x.norm());
+            assert!(x.clone().symmetric_eigenvalues().min() >= -1e-10 * x.norm());
+            assert!(spectral_abscissa(&(&a - &g * &x)) < 0.0);
+            // The DARE of the same data with A scaled into and beyond the unit disc.
+            let a = &a * 0.5;
+            let x = solve_dare(&a, &g, &h).unwrap();
+            let eye = Mat::identity(n, n);
+            let closed = (&eye + &g * &x).try_inverse().unwrap() * &a;
+            let res = (a.transpose() * &x * &closed + &h - &x).norm();
+            assert!(res <= 1e-10 * (x.norm() + h.norm()));
+            assert!(x.clone().symmetric_eigenvalues().min() >= -1e-10 * x.norm());
+            assert!(spectral_radius(&closed) < 1.0);
+        }
+    }
+
     /// An unstable mode that G cannot act on (not stabilisable) has no stabilising solution.
     #[test]
     fn an_unreachable_unstable_mode_is_an_error() {
