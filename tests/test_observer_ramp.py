@@ -97,3 +97,10 @@ def test_a_delayed_sampled_observer_starts_at_the_true_state(delay):
     res = ds.simulate(cfg)
     assert res["bit_speed_estimate"][0] == pytest.approx(RAMP[0][1], abs=1e-9)
     assert _error(res).max() < 5.0
+
+
+@pytest.mark.parametrize("period", [0.0, 0.01])
+def test_the_schedule_kink_is_a_located_stop(runs, period):
+    # The continuous observer loop stops on the corner of the ramp as every other run does.
+    events = runs[period].events
+    assert list(events[events["kind"] == "setpoint"]["t"]) == [10.0]

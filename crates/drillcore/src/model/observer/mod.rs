@@ -849,8 +849,14 @@ fn sampled_drive(
     })
 }
 
+/// Relative distance within which a schedule kink is the end of the run (as in `Simulator`).
+const SAME_INSTANT: f64 = 1e-12;
+
 /// Integrates the continuous observer loop over `times`; `out` records each output sample and
-/// returns the summary sample.
+/// returns the summary sample. The integration stops at every kink of a setpoint schedule
+/// (logged as the event `setpoint`) and resumes with a fresh derivative, as `Simulator` runs
+/// do, so no step straddles a corner of ω_d(t) or F_0(t); without a schedule it is one
+/// integration over the run.
 fn run_continuous(
     inner: Drillstring,
     observer: &ObserverController,
@@ -866,17 +872,45 @@ fn run_continuous(
     let y0 = sys.initial_state();
     let iopts = opts.integrator_options::<N_OBSERVED>();
     let mut acc = SummaryAccumulator::new(times.len(), Envelope::of(&sys.inner.model));
-    let result = integrate::solve(
-        &mut sys,
-        0.0,
-        y0,
-        opts.t_end,
-        times,
-        &iopts,
-        &mut |s: &ObservedDrillstring, t, y| acc.push(&out(s, t, y)),
-    )
-    .map(|o| o.stats);
+    let mut record = |s: &ObservedDrillstring, t, y: &ObservedState| acc.push(&out(s, t, y));
+    let result = integrate_piecewise(&mut sys, y0, opts.t_end, times, iopts, &mut record);
     (sys, acc, result)
+}
+
+/// [`run_continuous`]'s integration from t = 0 to `t_end`, one piece per schedule kink.
+fn integrate_piecewise(
+    sys: &mut ObservedDrillstring,
+    y0: ObservedState,
+    t_end: f64,
+    times: &[f64],
+    iopts: integrate::Options<N_OBSERVED>,
+    out: &mut dyn FnMut(&ObservedDrillstring, f64, &ObservedState),
+) -> Result<Stats, integrate::SolveError> {
+    if !(t_end.is_finite() && t_end > 0.0) {
+        iopts.validate()?;
+        return Err(integrate::SolveError::InvalidTimeSpan { t0: 0.0, t_end });
+    }
+    let mut run = integrate::Integrator::new(sys, 0.0, y0, iopts)?;
+    let eps = SAME_INSTANT * t_end.max(1.0);
+    let mut next = 0;
+    while run.t() < t_end {
+        let setpoints = &sys.inner.model.options.setpoints;
+        let kink = setpoints
+            .next_kink(run.t() + eps)
+            .filter(|&k| k < t_end - eps);
+        let stop = kink.unwrap_or(t_end);
+        let last = next + times[next..].partition_point(|&t| t <= stop);
+        let termination = run.advance_to(sys, stop, &times[next..last], out)?;
+        next = last;
+        if matches!(termination, integrate::Termination::Stopped { .. }) {
+            break;
+        }
+        if kink.is_some() {
+            sys.inner.note_setpoint(stop);
+            run.refresh(sys)?;
+        }
+    }
+    Ok(run.stats())
 }
 
 #[cfg(test)]
