@@ -104,3 +104,10 @@ def test_the_schedule_kink_is_a_located_stop(runs, period):
     # The continuous observer loop stops on the corner of the ramp as every other run does.
     events = runs[period].events
     assert list(events[events["kind"] == "setpoint"]["t"]) == [10.0]
+
+
+@pytest.mark.parametrize("period", [0.0, 0.01])
+def test_the_ramp_runs_stay_in_the_drive_envelope(runs, period):
+    # The summary's own check of the drive state (before: -94 kA, out of range).
+    assert runs[period].summary["out_of_range_fraction"] == 0.0
+    assert not runs[period].verdicts["drive_out_of_range"]
