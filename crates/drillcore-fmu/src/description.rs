@@ -4,9 +4,9 @@
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
-use drillcore::config::{RunConfig, Value};
+use drillcore::config::{Field, Kind, RunConfig, Value, FIELDS};
 
-use crate::variables::{variables, BaseType, Role, Variable};
+use crate::variables::{variables, BaseType, Input, Role, Variable};
 use crate::{MODEL_IDENTIFIER, VERSION};
 
 /// The GUID of the FMU packaging the configuration file text `config_toml`: a 128-bit
@@ -34,13 +34,48 @@ pub fn guid(config_toml: &str) -> String {
 }
 
 /// The start value of a variable in `cfg` (`None` for the outputs, which are calculated):
-/// a parameter's value in the configuration, for V_c the open-loop voltage K_m n ω_d.
+/// a parameter's value in the configuration (a choice as its 1-based item, a gain as its
+/// element), `external_v_c` true, for V_c the open-loop voltage K_m n ω_d, for the setpoint
+/// inputs `params.omega_d` and `params.f_0`.
 pub fn start_value(v: &Variable, cfg: &RunConfig) -> Option<Value> {
+    let p = &cfg.params;
     match v.role {
-        Role::Parameter(f) => Some(f.get(cfg)),
-        Role::Voltage => Some(Value::Real(open_loop_voltage(cfg))),
+        Role::Parameter(f) => Some(match f.kind {
+            Kind::Choice { get, .. } => Value::Int(get(cfg) as i64 + 1),
+            _ => f.get(cfg),
+        }),
+        Role::Gain(
+            Field {
+                kind: Kind::Gains { get, .. },
+                ..
+            },
+            i,
+        ) => Some(Value::Real(get(cfg)[i])),
+        Role::Gain(..) => None,
+        Role::ExternalVoltage => Some(Value::Bool(true)),
+        Role::Input(Input::Voltage) => Some(Value::Real(open_loop_voltage(cfg))),
+        Role::Input(Input::OmegaD) => Some(Value::Real(p.omega_d)),
+        Role::Input(Input::F0) => Some(Value::Real(p.f_0)),
         Role::Output(_) => None,
     }
+}
+
+/// The allowed names of a choice key (the items of its enumeration type), if it is one.
+pub fn choice_names(f: &Field) -> Option<&'static [&'static str]> {
+    match f.kind {
+        Kind::Choice { names, .. } => Some(names),
+        _ => None,
+    }
+}
+
+/// `1 = 'impact', 2 = 'compliant', 3 = 'none'`: the items of a choice key.
+pub fn items_text(names: &[&str]) -> String {
+    let items: Vec<String> = names
+        .iter()
+        .enumerate()
+        .map(|(k, n)| format!("{} = '{n}'", k + 1))
+        .collect();
+    items.join(", ")
 }
 
 /// V_c = K_m n ω_d, the open-loop law of the configuration.
@@ -84,6 +119,25 @@ pub fn model_description(cfg: &RunConfig, config_toml: &str) -> Result<String, S
         let _ = writeln!(x, "    <Unit name=\"{}\"/>", escape(u));
     }
     x.push_str("  </UnitDefinitions>\n");
+    // One enumeration type per choice key, named by the key, its items the allowed names.
+    x.push_str("  <TypeDefinitions>\n");
+    for f in FIELDS.iter() {
+        if let Some(names) = choice_names(f) {
+            let _ = writeln!(x, "    <SimpleType name=\"{}\">", escape(&f.key()));
+            x.push_str("      <Enumeration>\n");
+            for (k, n) in names.iter().enumerate() {
+                let _ = writeln!(
+                    x,
+                    "        <Item name=\"{}\" value=\"{}\"/>",
+                    escape(n),
+                    k + 1
+                );
+            }
+            x.push_str("      </Enumeration>\n");
+            x.push_str("    </SimpleType>\n");
+        }
+    }
+    x.push_str("  </TypeDefinitions>\n");
     x.push_str("  <LogCategories>\n");
     for (name, doc) in crate::instance::LOG_CATEGORIES {
         let _ = writeln!(
@@ -121,13 +175,34 @@ pub fn model_description(cfg: &RunConfig, config_toml: &str) -> Result<String, S
 }
 
 fn scalar_variable(x: &mut String, vr: usize, v: &Variable, cfg: &RunConfig) -> Result<(), String> {
+    const PARAMETER: &str = "causality=\"parameter\" variability=\"fixed\" initial=\"exact\"";
     let (causality, variability, description) = match v.role {
         Role::Parameter(f) => (
-            "causality=\"parameter\" variability=\"fixed\" initial=\"exact\"",
+            PARAMETER,
             "",
-            format!("{}: {}; allowed {}", f.symbol, f.doc, f.allowed()),
+            match choice_names(f) {
+                Some(names) => format!(
+                    "{}: {}; allowed {} (enumeration items {})",
+                    f.symbol,
+                    f.doc,
+                    f.allowed(),
+                    items_text(names)
+                ),
+                None => format!("{}: {}; allowed {}", f.symbol, f.doc, f.allowed()),
+            },
         ),
-        Role::Voltage => (
+        Role::Gain(_, i) => (
+            PARAMETER,
+            "",
+            format!(
+                "K_{}: {}; allowed any finite value (in {})",
+                i + 1,
+                v.description,
+                v.unit
+            ),
+        ),
+        Role::ExternalVoltage => (PARAMETER, "", v.description.to_string()),
+        Role::Input(_) => (
             "causality=\"input\"",
             " variability=\"continuous\"",
             v.description.to_string(),
@@ -161,7 +236,7 @@ fn scalar_variable(x: &mut String, vr: usize, v: &Variable, cfg: &RunConfig) -> 
         }
     }
     if let Role::Parameter(f) = v.role {
-        if let drillcore::config::Kind::Count { lo, hi, .. } = f.kind {
+        if let Kind::Count { lo, hi, .. } = f.kind {
             let _ = write!(
                 attrs,
                 " min=\"{}\" max=\"{}\"",
@@ -195,6 +270,10 @@ fn scalar_variable(x: &mut String, vr: usize, v: &Variable, cfg: &RunConfig) -> 
         BaseType::Real => "Real",
         BaseType::Integer => "Integer",
         BaseType::Boolean => "Boolean",
+        BaseType::Enumeration => {
+            attrs.insert_str(0, &format!(" declaredType=\"{}\"", escape(v.name)));
+            "Enumeration"
+        }
     };
     let _ = writeln!(x, "      <{tag}{attrs}/>");
     x.push_str("    </ScalarVariable>\n");

@@ -7,9 +7,9 @@
 use drillcore::config::{RunConfig, Value};
 use drillcore::model::Simulator;
 
-use crate::description::start_value;
-use crate::plant::simulator;
-use crate::variables::{variable, variables, BaseType, Output, Role, Variable};
+use crate::description::{choice_names, items_text, start_value};
+use crate::plant::{simulator, Law};
+use crate::variables::{variable, variables, BaseType, Input, Output, Role, Variable};
 
 /// The log categories of `modelDescription.xml` (name, meaning).
 pub const LOG_CATEGORIES: [(&str, &str); 2] = [
@@ -62,9 +62,12 @@ pub struct Instance {
     start_time: f64,
     stop_time: Option<f64>,
     sim: Option<Simulator>,
-    /// The voltage the simulator holds.
-    applied: f64,
+    /// The inputs the plant holds, by [`INPUTS`] order: V_c, ω_d, F_0.
+    applied: [f64; 3],
 }
+
+/// The inputs in the order of [`Instance`]'s held values.
+const INPUTS: [Input; 3] = [Input::Voltage, Input::OmegaD, Input::F0];
 
 type Outcome<T = ()> = Result<T, String>;
 
@@ -81,7 +84,7 @@ impl Instance {
             start_time: 0.0,
             stop_time: None,
             sim: None,
-            applied: f64::NAN,
+            applied: [f64::NAN; 3],
         }
     }
 
@@ -158,17 +161,48 @@ impl Instance {
         *self = Self::new(&self.name, self.base, self.logging_on);
     }
 
-    /// The configuration the parameters describe: the packaged one with every parameter whose
-    /// value differs from it set through [`RunConfig::set`] (so a key the configuration does
-    /// not use, or a value out of range, is rejected naming it), the stop time as `run.t_end`,
-    /// then [`RunConfig::validate`].
+    /// The configuration the parameters describe: the packaged one with every key whose
+    /// parameters differ from it set through [`RunConfig::set`] in schema order (so a key the
+    /// configuration does not use, or a value out of range, is rejected naming it; a choice's
+    /// item becomes its name, the five gains one list), the stop time as `run.t_end`, then
+    /// [`RunConfig::validate`].
     pub fn config(&self) -> Outcome<RunConfig> {
         let mut cfg = self.base;
-        for (v, value) in variables().iter().zip(&self.values) {
-            if let Role::Parameter(f) = v.role {
-                if f.get(&self.base) != *value {
-                    cfg.set(v.name, value).map_err(|e| e.message)?;
+        let vars = variables();
+        for (vr, (v, value)) in vars.iter().zip(&self.values).enumerate() {
+            let changed = |range: std::ops::RangeInclusive<usize>| {
+                range
+                    .into_iter()
+                    .any(|k| start_value(&vars[k], &self.base).as_ref() != Some(&self.values[k]))
+            };
+            match v.role {
+                Role::Parameter(f) if changed(vr..=vr) => {
+                    let value = match (choice_names(f), value) {
+                        (Some(names), &Value::Int(k)) => {
+                            let name = usize::try_from(k - 1)
+                                .ok()
+                                .and_then(|i| names.get(i))
+                                .ok_or_else(|| {
+                                    format!(
+                                        "{} = {k} is not an item of its enumeration: allowed \
+                                         {}",
+                                        v.name,
+                                        items_text(names)
+                                    )
+                                })?;
+                            Value::Text(name.to_string())
+                        }
+                        _ => value.clone(),
+                    };
+                    cfg.set(v.name, &value).map_err(|e| e.message)?;
                 }
+                // The last gain sets the list of five when any of them changed.
+                Role::Gain(f, 4) if changed(vr - 4..=vr) => {
+                    let gains = self.values[vr - 4..=vr].to_vec();
+                    cfg.set(&f.key(), &Value::List(gains))
+                        .map_err(|e| e.message)?;
+                }
+                _ => {}
             }
         }
         if let Some(stop) = self.stop_time {
@@ -184,27 +218,49 @@ impl Instance {
         Ok(cfg)
     }
 
-    /// The plant of the current parameters and input.
+    /// The plant of the current parameters, closed by the input V_c (`external_v_c`) or the
+    /// built-in law. The setpoints it holds are the configuration's; the inputs ω_d and F_0
+    /// count as applied at their start values.
     fn build(&mut self) -> Outcome {
         if self.sim.is_none() {
             let cfg = self.config()?;
-            let v_c = self.voltage();
-            let sim = simulator(&cfg, v_c).map_err(|e| e.to_string())?;
-            self.applied = v_c;
+            let v_c = self.input(Input::Voltage);
+            let law = if self.external_v_c() {
+                Law::External(v_c)
+            } else {
+                Law::BuiltIn
+            };
+            let sim = simulator(&cfg, law)?;
+            let start = |input| {
+                let v = input_variable(input);
+                match start_value(v, &self.base) {
+                    Some(Value::Real(x)) => x,
+                    _ => unreachable!("inputs are real"),
+                }
+            };
+            self.applied = [v_c, start(Input::OmegaD), start(Input::F0)];
             self.sim = Some(sim);
         }
         Ok(())
     }
 
-    fn voltage(&self) -> f64 {
+    fn input(&self, input: Input) -> f64 {
         let vr = variables()
             .iter()
-            .position(|v| matches!(v.role, Role::Voltage))
-            .expect("v_c is a variable");
+            .position(|v| matches!(v.role, Role::Input(i) if i == input))
+            .expect("every input is a variable");
         match self.values[vr] {
             Value::Real(v) => v,
-            _ => unreachable!("v_c is real"),
+            _ => unreachable!("inputs are real"),
         }
+    }
+
+    fn external_v_c(&self) -> bool {
+        let vr = variables()
+            .iter()
+            .position(|v| matches!(v.role, Role::ExternalVoltage))
+            .expect("external_v_c is a variable");
+        matches!(self.values[vr], Value::Bool(true))
     }
 
     fn lookup(&self, function: &str, vr: u32, base: BaseType) -> Outcome<&'static Variable> {
@@ -214,7 +270,7 @@ impl Instance {
                 variables().len()
             )
         })?;
-        if v.base != base {
+        if !v.base.reached_by(base) {
             return Err(format!(
                 "{function}: value reference {vr} is {} of type {:?}, not {base:?}",
                 v.name, v.base
@@ -281,23 +337,23 @@ impl Instance {
     fn set(&mut self, function: &str, vr: u32, base: BaseType, value: Value) -> Outcome {
         let v = self.lookup(function, vr, base)?;
         match v.role {
-            Role::Parameter(_) => {
+            Role::Parameter(_) | Role::Gain(..) | Role::ExternalVoltage => {
                 self.require(function, &[Mode::Instantiated, Mode::Initialization])
                     .map_err(|e| format!("{e}: {} is a fixed parameter", v.name))?;
                 self.sim = None;
             }
-            Role::Voltage => {
+            Role::Input(_) => {
                 self.require(
                     function,
                     &[Mode::Instantiated, Mode::Initialization, Mode::StepComplete],
                 )?;
                 let Value::Real(x) = value else {
-                    unreachable!("v_c is real")
+                    unreachable!("inputs are real")
                 };
                 if !x.is_finite() {
                     return Err(format!(
-                        "{function}: {} = {x} is not allowed: the motor voltage must be finite (V)",
-                        v.name
+                        "{function}: {} = {x} is not allowed: the input must be finite ({})",
+                        v.name, v.unit
                     ));
                 }
             }
@@ -332,12 +388,15 @@ impl Instance {
         self.set("fmi2SetBoolean", vr, BaseType::Boolean, Value::Bool(b))
     }
 
-    /// `fmi2DoStep`: holds the input voltage ([`Simulator::set_voltage`], only when it
-    /// changed) and advances the plant, with its events and jumps, to t + h.
+    /// `fmi2DoStep`: applies each input that changed since it was last applied
+    /// ([`Simulator::set_voltage`] when `external_v_c`, else V_c is not used;
+    /// [`Simulator::set_omega_d`], [`Simulator::set_f_0`]) and advances the plant, with its
+    /// events and jumps, to t + h.
     pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
         self.require("fmi2DoStep", &[Mode::StepComplete])?;
         let start = self.start_time;
-        let v_c = self.voltage();
+        let inputs = INPUTS.map(|i| self.input(i));
+        let external = self.external_v_c();
         let sim = self
             .sim
             .as_mut()
@@ -353,9 +412,21 @@ impl Instance {
                 "fmi2DoStep: currentCommunicationPoint = {t} s is not the FMU's time {now} s"
             ));
         }
-        if v_c.to_bits() != self.applied.to_bits() {
-            sim.set_voltage(v_c).map_err(|e| e.to_string())?;
-            self.applied = v_c;
+        for (k, (&input, x)) in INPUTS.iter().zip(inputs).enumerate() {
+            if x.to_bits() == self.applied[k].to_bits() {
+                continue;
+            }
+            match input {
+                Input::Voltage if !external => continue,
+                Input::Voltage => sim.set_voltage(x),
+                Input::OmegaD => sim.set_omega_d(x),
+                Input::F0 => sim.set_f_0(x),
+            }
+            .map_err(|e| {
+                let name = input_variable(input).name;
+                format!("fmi2DoStep at t = {t} s: the input {name} = {x}: {e}")
+            })?;
+            self.applied[k] = x;
         }
         sim.advance_to(t + h - start)
             .map_err(|e| format!("fmi2DoStep from t = {t} s: {e}"))
@@ -370,7 +441,15 @@ impl Instance {
     }
 }
 
-/// The start value of every parameter and of the input in `cfg`, by value reference.
+/// The variable of the input `input`.
+fn input_variable(input: Input) -> &'static Variable {
+    variables()
+        .iter()
+        .find(|v| matches!(v.role, Role::Input(i) if i == input))
+        .expect("every input is a variable")
+}
+
+/// The start value of every parameter and input in `cfg`, by value reference.
 fn start_values(cfg: &RunConfig) -> Vec<Value> {
     variables()
         .iter()
@@ -419,7 +498,7 @@ mod tests {
         inst.exit_initialization().unwrap();
         let cfg = inst.config().unwrap();
         let v = crate::description::open_loop_voltage(&cfg);
-        let mut sim = simulator(&cfg, v).unwrap();
+        let mut sim = simulator(&cfg, Law::External(v)).unwrap();
         for k in 0..10 {
             let t = k as f64 * 1e-3;
             inst.do_step(t, 1e-3).unwrap();
@@ -452,6 +531,57 @@ mod tests {
             err.contains("friction_arm") && err.contains("'arm'"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn built_in_law_with_an_omega_d_step_matches_the_simulator() {
+        let mut inst = short();
+        inst.set_boolean(vr("external_v_c"), false).unwrap();
+        inst.set_integer(vr("controller.kind"), 2).unwrap(); // 'lqr'
+        inst.set_real(vr("v_c"), 0.0).unwrap(); // not used by the built-in law
+        inst.enter_initialization().unwrap();
+        inst.exit_initialization().unwrap();
+        let cfg = inst.config().unwrap();
+        assert_eq!(cfg.controller.kind, drillcore::config::ControllerKind::Lqr);
+        let mut sim = simulator(&cfg, Law::BuiltIn).unwrap();
+        for k in 0..10 {
+            let t = k as f64 * 1e-3;
+            if k == 5 {
+                inst.set_real(vr("omega_d"), 9.0).unwrap();
+                sim.set_omega_d(9.0).unwrap();
+            }
+            inst.do_step(t, 1e-3).unwrap();
+            sim.advance_to(t + 1e-3).unwrap();
+        }
+        let bit = inst.get_real(vr("table_speed")).unwrap();
+        assert_eq!(bit.to_bits(), sim.measurement().table_speed.to_bits());
+        // Not the run without the step.
+        let mut plain = simulator(&cfg, Law::BuiltIn).unwrap();
+        plain.advance_to(0.01).unwrap();
+        assert_ne!(bit, plain.measurement().table_speed);
+    }
+
+    #[test]
+    fn choices_and_gains_are_checked_at_exit_initialization() {
+        let mut inst = short();
+        inst.set_integer(vr("wall.model"), 4).unwrap();
+        inst.enter_initialization().unwrap();
+        let err = inst.exit_initialization().unwrap_err();
+        assert!(
+            err.contains("wall.model = 4") && err.contains("3 = 'none'"),
+            "{err}"
+        );
+        let mut inst = short();
+        inst.set_real(vr("controller.gains[2]"), 1.0).unwrap();
+        inst.enter_initialization().unwrap();
+        let err = inst.exit_initialization().unwrap_err();
+        assert!(err.contains("gains") && err.contains("open_loop"), "{err}");
+        let mut inst = short();
+        inst.set_boolean(vr("external_v_c"), false).unwrap();
+        inst.set_integer(vr("controller.kind"), 3).unwrap(); // 'lqr_observer'
+        inst.enter_initialization().unwrap();
+        let err = inst.exit_initialization().unwrap_err();
+        assert!(err.contains("controller.kind = 'lqr_observer'"), "{err}");
     }
 
     #[test]

@@ -1,16 +1,12 @@
-//! The FMU's variables: the parameters are the schema's keys ([`FIELDS`]), the input is the
-//! motor voltage, the outputs are the measurements, r and the event counters. The value
-//! reference of a variable is its index in [`variables`]; `modelDescription.xml` and the
-//! getters and setters read this one list.
+//! The FMU's variables: the parameters are the schema's keys ([`FIELDS`]) and the drive
+//! switch [`EXTERNAL_V_C`], the inputs are the motor voltage and the setpoints, the outputs
+//! are the measurements, r and the event counters. The value reference of a variable is its
+//! index in [`variables`]; `modelDescription.xml` and the getters and setters read this one
+//! list.
 
 use std::sync::OnceLock;
 
 use drillcore::config::{Field, Kind, Range, FIELDS};
-
-/// Sections whose keys are not parameters of the plant: with V_c an input, the importer is
-/// the controller, so the built-in law (`[controller]`) and what it measures (`[sensors]`)
-/// have no effect.
-pub const CONTROLLER_SECTIONS: [&str; 2] = ["controller", "sensors"];
 
 /// FMI 2.0 base type of a variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -21,6 +17,28 @@ pub enum BaseType {
     Integer,
     /// `<Boolean>`.
     Boolean,
+    /// `<Enumeration>` of a choice key: item k (1-based) is the k-th allowed name; read and
+    /// written with `fmi2GetInteger` / `fmi2SetInteger`.
+    Enumeration,
+}
+
+impl BaseType {
+    /// Whether a getter or setter of type `api` (`Real`, `Integer`, `Boolean`) reaches a
+    /// variable of this type (an enumeration goes through the Integer functions).
+    pub fn reached_by(self, api: BaseType) -> bool {
+        self == api || (self == BaseType::Enumeration && api == BaseType::Integer)
+    }
+}
+
+/// An input of the plant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Input {
+    /// Motor voltage V_c, V (the drive when [`EXTERNAL_V_C`] is true).
+    Voltage,
+    /// Desired rotary table speed ω_d, rad/s (the built-in laws' setpoint).
+    OmegaD,
+    /// Applied weight on bit F_0, N (the hook load).
+    F0,
 }
 
 /// An output of the plant.
@@ -51,10 +69,15 @@ pub enum Output {
 /// What a variable is.
 #[derive(Clone, Copy)]
 pub enum Role {
-    /// A configuration key (causality `parameter`, variability `fixed`).
+    /// A scalar configuration key: real, integer, boolean or choice (causality `parameter`,
+    /// variability `fixed`).
     Parameter(&'static Field),
-    /// The motor voltage V_c (causality `input`).
-    Voltage,
+    /// Gain K_(i+1) of a gains key (`controller.gains[1]` is K_1).
+    Gain(&'static Field, usize),
+    /// [`EXTERNAL_V_C`]: which drive sets V_c (a parameter, not a schema key).
+    ExternalVoltage,
+    /// An input (causality `input`).
+    Input(Input),
     /// An output.
     Output(Output),
 }
@@ -88,8 +111,38 @@ impl Variable {
     }
 }
 
+/// The parameter choosing the drive: true, V_c is the input [`VOLTAGE`] ([`Drive::Manual`]);
+/// false, the configuration's built-in law `controller.kind` ([`Drive::Options`]).
+///
+/// [`Drive::Manual`]: drillcore::model::Drive::Manual
+/// [`Drive::Options`]: drillcore::model::Drive::Options
+pub const EXTERNAL_V_C: &str = "external_v_c";
+
 /// The motor voltage input, V.
 pub const VOLTAGE: &str = "v_c";
+
+const INPUTS: [(&str, Input, &str, &str); 3] = [
+    (
+        VOLTAGE,
+        Input::Voltage,
+        "V",
+        "motor voltage V_c, used when external_v_c = true (start: the open-loop voltage K_m n \
+         omega_d)",
+    ),
+    (
+        "omega_d",
+        Input::OmegaD,
+        "rad/s",
+        "desired rotary table speed omega_d of the built-in laws (Simulator::set_omega_d when \
+         it changes; start: params.omega_d)",
+    ),
+    (
+        "f_0",
+        Input::F0,
+        "N",
+        "applied weight on bit F_0 (Simulator::set_f_0 when it changes; start: params.f_0)",
+    ),
+];
 
 const OUTPUTS: [(&str, Output, BaseType, &str, &str); 10] = [
     (
@@ -164,45 +217,74 @@ const OUTPUTS: [(&str, Output, BaseType, &str, &str); 10] = [
     ),
 ];
 
-/// Whether the schema field `f` is a parameter of the FMU: a real, integer or boolean key
-/// outside [`CONTROLLER_SECTIONS`] (choices, gain lists and schedules are fixed by the
-/// packaged configuration).
+/// Whether the schema field `f` gives FMU parameters: every key but the setpoint schedules
+/// (a list of `[t, value]` pairs is no FMI scalar; the inputs `omega_d` and `f_0` set the
+/// setpoints during the run instead).
 pub fn is_parameter(f: &Field) -> bool {
-    !CONTROLLER_SECTIONS.contains(&f.section)
-        && matches!(
-            f.kind,
-            Kind::Real { .. } | Kind::Count { .. } | Kind::Flag { .. }
-        )
+    !matches!(f.kind, Kind::Points { .. })
 }
 
-/// Every variable in value-reference order: the parameters in schema order, `v_c`, the
-/// outputs.
+/// The FMU parameters of the schema field `f`: one for a scalar key, five for the gains
+/// K_1..K_5 (`controller.gains[1]`..`[5]`, FMI's structured names, 1-based as the paper's
+/// subscripts and Modelica arrays).
+fn parameters_of(f: &'static Field) -> Vec<Variable> {
+    // Leaked once per process: the names live as long as the library.
+    let leak = |s: String| -> &'static str { Box::leak(s.into_boxed_str()) };
+    let scalar = |base| Variable {
+        name: leak(f.key()),
+        role: Role::Parameter(f),
+        base,
+        unit: f.unit,
+        description: f.doc,
+    };
+    match f.kind {
+        Kind::Real { .. } => vec![scalar(BaseType::Real)],
+        Kind::Count { .. } => vec![scalar(BaseType::Integer)],
+        Kind::Flag { .. } => vec![scalar(BaseType::Boolean)],
+        Kind::Choice { .. } => vec![scalar(BaseType::Enumeration)],
+        Kind::Gains { units, .. } => (0..5)
+            .map(|i| Variable {
+                name: leak(format!("{}[{}]", f.key(), i + 1)),
+                role: Role::Gain(f, i),
+                base: BaseType::Real,
+                unit: units[i],
+                description: f.doc,
+            })
+            .collect(),
+        Kind::Points { .. } => Vec::new(),
+    }
+}
+
+/// Every variable in value-reference order: the schema's parameters in schema order,
+/// [`EXTERNAL_V_C`], the inputs `v_c`, `omega_d`, `f_0`, the outputs.
 pub fn variables() -> &'static [Variable] {
     static ALL: OnceLock<Vec<Variable>> = OnceLock::new();
     ALL.get_or_init(|| {
         let mut all: Vec<Variable> = FIELDS
             .iter()
             .filter(|f| is_parameter(f))
-            .map(|f| Variable {
-                // Leaked once per process: the names live as long as the library.
-                name: Box::leak(f.key().into_boxed_str()),
-                role: Role::Parameter(f),
-                base: match f.kind {
-                    Kind::Real { .. } => BaseType::Real,
-                    Kind::Count { .. } => BaseType::Integer,
-                    _ => BaseType::Boolean,
-                },
-                unit: f.unit,
-                description: f.doc,
-            })
+            .flat_map(parameters_of)
             .collect();
         all.push(Variable {
-            name: VOLTAGE,
-            role: Role::Voltage,
-            base: BaseType::Real,
-            unit: "V",
-            description: "motor voltage V_c (start: the open-loop voltage K_m n omega_d)",
+            name: EXTERNAL_V_C,
+            role: Role::ExternalVoltage,
+            base: BaseType::Boolean,
+            unit: "",
+            description: "drive: true = the input v_c is the motor voltage; false = the built-in \
+                          law controller.kind (continuous, or sampled per controller.period on \
+                          the [sensors]) with the setpoints omega_d and f_0 as inputs",
         });
+        all.extend(
+            INPUTS
+                .iter()
+                .map(|&(name, input, unit, description)| Variable {
+                    name,
+                    role: Role::Input(input),
+                    base: BaseType::Real,
+                    unit,
+                    description,
+                }),
+        );
         all.extend(
             OUTPUTS
                 .iter()
@@ -228,22 +310,33 @@ mod tests {
     use super::*;
 
     #[test]
-    fn parameters_are_the_plant_keys_of_the_schema() {
+    fn parameters_are_the_keys_of_the_schema_but_the_schedules() {
         let params: Vec<&str> = variables()
             .iter()
-            .filter(|v| matches!(v.role, Role::Parameter(_)))
+            .filter(|v| matches!(v.role, Role::Parameter(_) | Role::Gain(..)))
             .map(|v| v.name)
             .collect();
-        assert!(params.contains(&"params.f_0"));
-        assert!(params.contains(&"solver.max_steps"));
-        assert!(params.contains(&"model.bit_contact"));
-        assert!(!params.iter().any(|k| k.starts_with("controller.")));
-        assert!(
-            !params.contains(&"wall.model"),
-            "a choice is not a parameter"
-        );
-        let n = FIELDS.iter().filter(|f| is_parameter(f)).count();
-        assert_eq!(params.len(), n);
+        for key in [
+            "params.f_0",
+            "solver.max_steps",
+            "model.bit_contact",
+            "controller.kind",
+            "controller.gains[1]",
+            "controller.gains[5]",
+            "sensors.wob_noise",
+            "wall.model",
+        ] {
+            assert!(params.contains(&key), "{key}");
+        }
+        assert!(!params.contains(&"setpoint.omega_d"));
+        assert!(!params.contains(&"controller.gains"));
+        let schedules = FIELDS
+            .iter()
+            .filter(|f| matches!(f.kind, Kind::Points { .. }))
+            .count();
+        assert_eq!(schedules, 2);
+        // Every key but the schedules, the gains as five.
+        assert_eq!(params.len(), FIELDS.len() - schedules + 4);
         let mut names: Vec<&str> = variables().iter().map(|v| v.name).collect();
         names.sort_unstable();
         names.dedup();
