@@ -1,7 +1,8 @@
 """The plant as an FMI 2.0 Co-Simulation FMU (crates/drillcore-fmu, docs/fmu.md), driven by
 FMPy: a valid FMU whose parameters are the schema's keys, the same plant as
-``drillstring.simulate`` and ``drillstring.Simulator``, errors as FMI status codes with a
-logged message naming the key, and no crash on wrong call orders or null pointers.
+``drillstring.simulate`` and ``drillstring.Simulator`` (driven by the input V_c or by the
+built-in law), errors as FMI status codes with a logged message naming the key, and no crash
+on wrong call orders or null pointers.
 
 The library is built by .ci/run (``scripts/build-fmu``); a missing library fails these tests
 with the command that builds it."""
@@ -36,8 +37,11 @@ from fmpy.fmi2 import (  # noqa: E402
 )
 from fmpy.validation import validate_fmu  # noqa: E402
 
-#: The schema sections that are not plant parameters (V_c is the FMU's input).
-CONTROLLER_SECTIONS = ("controller", "sensors")
+#: The one kind of schema key that is no FMU parameter: the setpoint schedules (a list of
+#: [t, value] pairs is no FMI scalar; the inputs omega_d and f_0 set the setpoints instead).
+NOT_SCALAR = "points"
+#: The parameter that is no schema key: which drive sets V_c.
+EXTERNAL_V_C = "external_v_c"
 #: fmi2Status.
 OK, ERROR, FATAL = 0, 3, 4
 
@@ -62,13 +66,20 @@ def paper_fmu(tmp_path_factory, library) -> Path:
     return _fmu(tmp_path_factory.mktemp("fmu"), library, ds.Config.paper("open_loop"))
 
 
-def _plant_rows():
-    """The schema's real, integer and boolean keys outside the controller sections."""
-    return [
-        r
-        for r in _schema.FIELDS
-        if r["kind"] in ("real", "integer", "bool") and r["section"] not in CONTROLLER_SECTIONS
-    ]
+def _key(r) -> str:
+    return f"{r['section']}.{r['name']}"
+
+
+def _parameter_rows():
+    """(FMU parameter name, schema row, gain index) of every schema key but the schedules, the
+    gains K_1..K_5 as ``controller.gains[1]``..``[5]``."""
+    out = []
+    for r in _schema.FIELDS:
+        if r["kind"] == "gains":
+            out += [(f"{_key(r)}[{i + 1}]", r, i) for i in range(5)]
+        elif r["kind"] != NOT_SCALAR:
+            out.append((_key(r), r, None))
+    return out
 
 
 # --- the FMU and its description ----------------------------------------------------------------
@@ -85,32 +96,63 @@ def test_fmpy_validates_the_fmu(paper_fmu):
 
 
 def test_parameters_are_the_schema_keys_with_units_and_ranges(paper_fmu):
+    """Must show 4: the FMU's parameters are the schema's keys, [controller] and [sensors]
+    included, each with its unit, range, allowed values and start value; the only keys left
+    out are the setpoint schedules (kind "points"), and the only parameter that is no key is
+    external_v_c."""
     md = read_model_description(str(paper_fmu))
     params = {v.name: v for v in md.modelVariables if v.causality == "parameter"}
-    rows = _plant_rows()
-    assert list(params) == [f"{r['section']}.{r['name']}" for r in rows]
-    assert not any(k.startswith(("controller.", "sensors.")) for k in params)
-    for r in rows:
-        v = params[f"{r['section']}.{r['name']}"]
-        assert v.variability == "fixed" and v.initial == "exact"
-        assert (v.unit or "") == r["unit"], v.name
+    rows = _parameter_rows()
+    assert list(params) == [name for name, _, _ in rows] + [EXTERNAL_V_C]
+    covered = {_key(r) for _, r, _ in rows}
+    left_out = [_key(r) for r in _schema.FIELDS if _key(r) not in covered]
+    assert left_out == [_key(r) for r in _schema.FIELDS if r["kind"] == NOT_SCALAR]
+    assert left_out == ["setpoint.omega_d", "setpoint.f_0"]
+    assert {r["section"] for _, r, _ in rows} >= {"controller", "sensors"}
+    for name, r, i in rows:
+        v = params[name]
+        assert v.variability == "fixed" and v.initial == "exact", name
         if r["kind"] == "real":
             lo, hi = r["range"][:2]
-            assert v.type == "Real"
-            assert (None if v.min is None else float(v.min)) == lo, v.name
-            assert (None if v.max is None else float(v.max)) == hi, v.name
-            assert float(v.start) == r["default"], v.name
-            assert r["allowed"] in v.description
+            assert v.type == "Real" and (v.unit or "") == r["unit"], name
+            assert (None if v.min is None else float(v.min)) == lo, name
+            assert (None if v.max is None else float(v.max)) == hi, name
+            assert float(v.start) == r["default"], name
+            assert r["allowed"] in v.description, name
         elif r["kind"] == "integer":
-            assert v.type == "Integer"
-            assert (int(v.min), int(v.max)) == r["bounds"], v.name
-            assert int(v.start) == r["default"], v.name
+            assert v.type == "Integer" and (v.unit or "") == r["unit"], name
+            # fmi2Integer is 32-bit: a wider bound (sensors.seed < 2^32) stops at 2^31 - 1.
+            lo, hi = r["bounds"]
+            assert (int(v.min), int(v.max)) == (lo, min(hi, 2**31 - 1)), name
+            assert int(v.start) == r["default"], name
+        elif r["kind"] == "bool":
+            assert v.type == "Boolean", name
+            assert (v.start in ("true", True)) == r["default"], name
+        elif r["kind"] == "choice":
+            # An FMI enumeration: item k (1-based) is the k-th allowed name.
+            assert v.type == "Enumeration", name
+            items = v.declaredType.items
+            assert [it.name for it in items] == r["choices"], name
+            assert [int(it.value) for it in items] == list(range(1, len(r["choices"]) + 1))
+            assert int(v.start) == r["choices"].index(r["default"]) + 1, name
+            assert r["allowed"] in v.description, name
         else:
-            assert v.type == "Boolean"
-            assert (v.start in ("true", True)) == r["default"], v.name
-    inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+            assert r["kind"] == "gains"
+            assert v.type == "Real" and v.unit == r["unit"].split(", ")[i], name
+            assert float(v.start) == r["default"][i], name
+            assert v.min is None and v.max is None, name  # any finite value
+    ext = params[EXTERNAL_V_C]
+    assert ext.type == "Boolean" and ext.start in ("true", True)
+    inputs = {v.name: v for v in md.modelVariables if v.causality == "input"}
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
-    assert inputs == ["v_c"]
+    assert [(k, v.unit) for k, v in inputs.items()] == [
+        ("v_c", "V"),
+        ("omega_d", "rad/s"),
+        ("f_0", "N"),
+    ]
+    p = ds.Config.paper("open_loop").params
+    assert float(inputs["omega_d"].start) == p.omega_d
+    assert float(inputs["f_0"].start) == p.f_0
     assert outputs == [
         "table_angle",
         "table_speed",
@@ -156,21 +198,37 @@ def _relative(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
 
 
-def _open_loop_differences(tmp_path, library, rtol: float, atol: float, t_end: float):
-    cfg = ds.Config.paper("open_loop").replace(
-        {"run.t_end": t_end, "solver.rtol": rtol, "solver.atol": atol}
-    )
+def _kind_item(kind: str) -> int:
+    """The enumeration item of ``controller.kind = kind`` (1-based)."""
+    row = next(r for r in _schema.FIELDS if _key(r) == "controller.kind")
+    return row["choices"].index(kind) + 1
+
+
+def _open_loop_differences(
+    tmp_path, library, rtol: float, atol: float, t_end: float, built_in: str | None = None
+):
+    """The FMU of the open-loop paper case at 1 ms communication steps against ds.simulate:
+    V_c held at K_m n omega_d (the open-loop law of ds.simulate), or (``built_in``) the
+    built-in law of that kind, chosen by the master's start values (external_v_c = false,
+    controller.kind), against ds.simulate of Config.paper(built_in)."""
+    tolerances = {"run.t_end": t_end, "solver.rtol": rtol, "solver.atol": atol}
+    cfg = ds.Config.paper("open_loop").replace(tolerances)
     path = _fmu(tmp_path, library, cfg, f"plant_{rtol:g}.fmu")
-    p = cfg.params
-    v_c = p.k_m * p.n * p.omega_d  # the open-loop law of ds.simulate, held constant
-    signal = np.array([(0.0, v_c), (t_end, v_c)], dtype=[("time", float), ("v_c", float)])
+    if built_in is None:
+        p = cfg.params
+        v_c = p.k_m * p.n * p.omega_d
+        signal = np.array([(0.0, v_c), (t_end, v_c)], dtype=[("time", float), ("v_c", float)])
+        drive = {"input": signal}
+    else:
+        drive = {"start_values": {EXTERNAL_V_C: False, "controller.kind": _kind_item(built_in)}}
+        cfg = ds.Config.paper(built_in).replace(tolerances)
     res = simulate_fmu(
         str(path),
         stop_time=t_end,
         step_size=1e-3,
         output_interval=1e-3,
-        input=signal,
         output=["bit_speed", "wob", "r", "impacts", "lift_offs"],
+        **drive,
     )
     ref = ds.simulate(cfg)
     assert ref.ok
@@ -193,6 +251,75 @@ def test_open_loop_fmu_equals_simulate(tmp_path, library):
     loose, _, _ = _open_loop_differences(tmp_path, library, 1e-6, 1e-9, 10.0)
     for k in tight:
         assert tight[k] < loose[k] / 100, (k, tight[k], loose[k])
+
+
+def test_built_in_lqr_fmu_equals_simulate(tmp_path, library):
+    """external_v_c = false with controller.kind = 'lqr' set by the master: the built-in
+    Eq. 21 (continuous, Table 1 gains) drives the plant, and FMPy at 1 ms communication steps
+    equals ds.simulate(Config.paper("lqr")) as the open loop does: to 1e-6 at tight
+    tolerances, the difference shrinking more than a hundredfold from the default ones (the
+    two integrations stop at different times; a model difference would not shrink)."""
+    tight, counts, ref = _open_loop_differences(tmp_path, library, 1e-10, 1e-13, 5.0, "lqr")
+    assert max(tight.values()) < 1e-6, tight
+    assert counts == (ref.summary["n_impacts"], ref.summary["n_lift_offs"])
+    open_loop = ds.simulate(ds.Config.paper("open_loop").replace({"run.t_end": 5.0}))
+    assert _relative(open_loop["bit_speed"], ref["bit_speed"]) > 1e-2  # the law acts
+    loose, _, _ = _open_loop_differences(tmp_path, library, 1e-6, 1e-9, 5.0, "lqr")
+    for k in tight:
+        assert tight[k] < loose[k] / 100, (k, tight[k], loose[k])
+
+
+def _built_in_in_fmpy(path: Path, t_end: float, step: float, omega_d_at) -> np.ndarray:
+    """The FMU with external_v_c = false stepped by an FMPy FMU2Slave at the points k step
+    (``h = (k + 1) step - k step``), the input omega_d set to ``omega_d_at(t)`` before each
+    step; the table speed at every point."""
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=extract(str(path)),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="plant",
+    )
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0, stopTime=t_end)
+    fmu.setBoolean([vr[EXTERNAL_V_C]], [False])
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    out = [fmu.getReal([vr["table_speed"]])[0]]
+    for k in range(round(t_end / step)):
+        t = k * step
+        fmu.setReal([vr["omega_d"]], [omega_d_at(t)])
+        fmu.doStep(currentCommunicationPoint=t, communicationStepSize=(k + 1) * step - t)
+        out.append(fmu.getReal([vr["table_speed"]])[0])
+    fmu.terminate()
+    fmu.freeInstance()
+    return np.array(out)
+
+
+def test_omega_d_input_step_in_built_in_mode_equals_the_simulator(tmp_path, library):
+    """The input omega_d stepped at t = 1.5 s with the built-in LQR (external_v_c = false)
+    equals ds.Simulator with set_omega_d at that time, bitwise: the FMU applies a changed
+    input with Simulator::set_omega_d before the step and advances to the same points. The
+    input v_c is not used by the built-in law (left at its start value here)."""
+    t_end, t_step, step = 3.0, 1.5, 1e-3
+    cfg = ds.Config.paper("lqr").replace({"run.t_end": t_end})
+    w0, w1 = cfg.params.omega_d, 9.0
+    path = _fmu(tmp_path, library, cfg)
+    res = _built_in_in_fmpy(path, t_end, step, lambda t: w1 if t >= t_step else w0)
+    sim = ds.Simulator(cfg, recording="summary")
+    want = [sim.measurement().table_speed]
+    for k in range(round(t_end / step)):
+        if k == round(t_step / step):
+            sim.set_omega_d(w1)
+        sim.advance_to((k + 1) * step)
+        want.append(sim.measurement().table_speed)
+    assert np.array_equal(res, np.array(want)), np.abs(res - np.array(want)).max()
+    # The step acts at t_step, not before: the run without it is the same up to t_step only.
+    plain = _built_in_in_fmpy(path, t_end, step, lambda t: w0)
+    n = round(t_step / step)
+    assert np.array_equal(res[: n + 1], plain[: n + 1])
+    assert np.abs(res - plain).max() > 0.1 * (w0 - w1)
 
 
 def test_a_parameter_set_by_the_master_is_the_plants(paper_fmu):

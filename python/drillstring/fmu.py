@@ -125,7 +125,8 @@ def fmu_main(args: Any) -> int:
     path = build_fmu(config, out, args.library)
     if not getattr(args, "quiet", False):
         print(
-            f"wrote {path}: FMI 2.0 Co-Simulation, input v_c (V), parameters = the"
-            f" configuration's keys (start values from {args.config})"
+            f"wrote {path}: FMI 2.0 Co-Simulation, inputs v_c (V), omega_d (rad/s), f_0 (N),"
+            f" parameters = the configuration's keys and external_v_c (start values from"
+            f" {args.config})"
         )
     return 0
