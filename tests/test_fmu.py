@@ -269,12 +269,15 @@ def test_built_in_lqr_fmu_equals_simulate(tmp_path, library):
         assert tight[k] < loose[k] / 100, (k, tight[k], loose[k])
 
 
-def _built_in_in_fmpy(path: Path, t_end: float, step: float, omega_d_at) -> np.ndarray:
-    """The FMU with external_v_c = false stepped by an FMPy FMU2Slave at the points k step
-    (``h = (k + 1) step - k step``), the input omega_d set to ``omega_d_at(t)`` before each
-    step; the table speed at every point."""
+def _built_in_in_fmpy(
+    path: Path, t_end: float, step: float, omega_d_at, parameters: dict | None = None
+) -> np.ndarray:
+    """The FMU with external_v_c = false (and ``parameters``, by name) stepped by an FMPy
+    FMU2Slave at the points k step (``h = (k + 1) step - k step``), the input omega_d set to
+    ``omega_d_at(t)`` before each step; the table speed at every point."""
     md = read_model_description(str(path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
+    types = {v.name: v.type for v in md.modelVariables}
     fmu = FMU2Slave(
         guid=md.guid,
         unzipDirectory=extract(str(path)),
@@ -284,6 +287,9 @@ def _built_in_in_fmpy(path: Path, t_end: float, step: float, omega_d_at) -> np.n
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0, stopTime=t_end)
     fmu.setBoolean([vr[EXTERNAL_V_C]], [False])
+    for name, value in (parameters or {}).items():
+        setter = {"Real": fmu.setReal, "Integer": fmu.setInteger, "Enumeration": fmu.setInteger}
+        setter[types[name]]([vr[name]], [value])
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
     out = [fmu.getReal([vr["table_speed"]])[0]]
@@ -320,6 +326,40 @@ def test_omega_d_input_step_in_built_in_mode_equals_the_simulator(tmp_path, libr
     n = round(t_step / step)
     assert np.array_equal(res[: n + 1], plain[: n + 1])
     assert np.abs(res - plain).max() > 0.1 * (w0 - w1)
+
+
+def test_sampled_built_in_law_on_the_sensors_equals_the_simulator(tmp_path, library):
+    """external_v_c = false with the [controller] and [sensors] parameters set by the master on
+    the open-loop FMU (the PI law sampled every 10 ms on a noisy, quantized table speed)
+    equals ds.Simulator of that configuration, bitwise; the sensor noise acts (another seed
+    gives another run)."""
+    t_end, step = 1.0, 1e-3
+    changes = {
+        "controller.period": 0.01,
+        "sensors.table_speed_noise": 0.05,
+        "sensors.table_speed_quantum": 0.01,
+        "sensors.seed": 7,
+    }
+    cfg = ds.Config.paper("pi").replace({"run.t_end": t_end, **changes})
+    path = _fmu(tmp_path, library, ds.Config.paper("open_loop").replace({"run.t_end": t_end}))
+    w0 = cfg.params.omega_d
+    res = _built_in_in_fmpy(
+        path, t_end, step, lambda t: w0, {"controller.kind": _kind_item("pi"), **changes}
+    )
+    sim = ds.Simulator(cfg, recording="summary")
+    want = [sim.measurement().table_speed]
+    for k in range(round(t_end / step)):
+        sim.advance_to((k + 1) * step)
+        want.append(sim.measurement().table_speed)
+    assert np.array_equal(res, np.array(want)), np.abs(res - np.array(want)).max()
+    other = _built_in_in_fmpy(
+        path,
+        t_end,
+        step,
+        lambda t: w0,
+        {"controller.kind": _kind_item("pi"), **changes, "sensors.seed": 8},
+    )
+    assert not np.array_equal(res, other)
 
 
 def test_a_parameter_set_by_the_master_is_the_plants(paper_fmu):
@@ -482,6 +522,31 @@ def test_bad_parameters_are_an_error_status_with_a_logged_message(paper_fmu, key
     assert getattr(err.value, "status", ERROR) == ERROR
     errors = [m for s, m in logged.messages if s == ERROR]
     assert len(errors) == 1 and key.split(".")[1] in errors[0] and words in errors[0], errors
+    fmu.freeInstance()
+
+
+@pytest.mark.parametrize(
+    ("external", "item", "words"),
+    [
+        (False, _kind_item("lqr_observer"), "controller.kind = 'lqr_observer'"),
+        (True, 6, "controller.kind = 6 is not an item"),  # not an enumeration item
+    ],
+)
+def test_a_choice_the_fmu_cannot_run_is_an_error_naming_controller_kind(
+    paper_fmu, external, item, words
+):
+    """The built-in lqr_observer needs observer matrices that are not in the configuration;
+    an enumeration value that is no item is rejected the same way, at
+    fmi2ExitInitializationMode with the key in the logged message."""
+    logged = _Logged()
+    fmu, vr = _instance(paper_fmu, logged)
+    fmu.setBoolean([vr[EXTERNAL_V_C]], [external])
+    fmu.setInteger([vr["controller.kind"]], [item])
+    fmu.enterInitializationMode()
+    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+        fmu.exitInitializationMode()
+    errors = [m for s, m in logged.messages if s == ERROR]
+    assert len(errors) == 1 and words in errors[0], errors
     fmu.freeInstance()
 
 
