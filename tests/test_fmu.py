@@ -688,7 +688,8 @@ _CALLS = st.lists(
             st.floats(-1, 1),
             st.one_of(st.floats(-0.1, 0.1), st.sampled_from([math.nan, math.inf, 1e300])),
         ),
-        st.tuples(st.just("set"), st.integers(-1, 80), st.floats(allow_nan=True)),
+        # Every value reference (parameters, inputs, outputs) and beyond.
+        st.tuples(st.just("set"), st.integers(-1, 120), st.floats(allow_nan=True)),
     ),
     max_size=14,
 )
