@@ -329,6 +329,30 @@ mod tests {
     }
 
     #[test]
+    fn choices_are_enumerations_and_gains_five_reals() {
+        let xml = model_description(&RunConfig::default(), "").unwrap();
+        let after = |name: &str| {
+            xml.lines()
+                .skip_while(|l| !l.contains(&format!("<ScalarVariable name=\"{name}\"")))
+                .take(2)
+                .collect::<String>()
+        };
+        let kind = after("controller.kind");
+        assert!(
+            kind.contains("<Enumeration declaredType=\"controller.kind\" start=\"1\"/>")
+                && kind.contains("2 = &apos;lqr&apos;"),
+            "{kind}"
+        );
+        assert!(xml.contains("<Item name=\"torque_feedback\" value=\"5\"/>"));
+        let k5 = after("controller.gains[5]");
+        assert!(
+            k5.contains("K_5") && k5.contains("unit=\"V/A\"") && k5.contains("start=\"0.013\""),
+            "{k5}"
+        );
+        assert!(!xml.contains("name=\"setpoint.omega_d\""));
+    }
+
+    #[test]
     fn escapes_attributes() {
         assert_eq!(
             escape("d_i (< d_o) & 'x'"),

@@ -562,6 +562,30 @@ mod tests {
     }
 
     #[test]
+    fn f_0_input_acts_with_the_external_voltage() {
+        let mut inst = short();
+        inst.enter_initialization().unwrap();
+        inst.exit_initialization().unwrap();
+        let cfg = inst.config().unwrap();
+        let v = crate::description::open_loop_voltage(&cfg);
+        let mut sim = simulator(&cfg, Law::External(v)).unwrap();
+        for k in 0..10 {
+            let t = k as f64 * 1e-3;
+            if k == 5 {
+                inst.set_real(vr("f_0"), 1.2e5).unwrap();
+                sim.set_f_0(1.2e5).unwrap();
+            }
+            inst.do_step(t, 1e-3).unwrap();
+            sim.advance_to(t + 1e-3).unwrap();
+        }
+        let wob = inst.get_real(vr("wob")).unwrap();
+        assert_eq!(wob.to_bits(), sim.measurement().wob.to_bits());
+        let mut plain = simulator(&cfg, Law::External(v)).unwrap();
+        plain.advance_to(0.01).unwrap();
+        assert_ne!(wob, plain.measurement().wob);
+    }
+
+    #[test]
     fn choices_and_gains_are_checked_at_exit_initialization() {
         let mut inst = short();
         inst.set_integer(vr("wall.model"), 4).unwrap();
