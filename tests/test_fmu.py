@@ -362,6 +362,25 @@ def test_sampled_built_in_law_on_the_sensors_equals_the_simulator(tmp_path, libr
     assert not np.array_equal(res, other)
 
 
+def test_the_sampled_observer_lqr_built_in_equals_the_simulator(tmp_path, library):
+    """external_v_c = false with controller.kind = lqr_observer sampled at 100 Hz: the FMU runs
+    the observer the core designs for that period, bitwise what ds.Simulator runs."""
+    t_end, step = 1.0, 1e-3
+    changes = {"controller.period": 0.01}
+    cfg = ds.Config.paper("lqr_observer").replace({"run.t_end": t_end, **changes})
+    path = _fmu(tmp_path, library, ds.Config.paper("open_loop").replace({"run.t_end": t_end}))
+    w0 = cfg.params.omega_d
+    res = _built_in_in_fmpy(
+        path, t_end, step, lambda t: w0, {"controller.kind": _kind_item("lqr_observer"), **changes}
+    )
+    sim = ds.Simulator(cfg, recording="summary")
+    want = [sim.measurement().table_speed]
+    for k in range(round(t_end / step)):
+        sim.advance_to((k + 1) * step)
+        want.append(sim.measurement().table_speed)
+    assert np.array_equal(res, np.array(want)), np.abs(res - np.array(want)).max()
+
+
 def test_a_parameter_set_by_the_master_is_the_plants(paper_fmu):
     """A start value set by the master (FMPy's start_values) is the plant's: the FMU of the
     paper case with params.f_0 = 120 kN and run.r0 = 2 mm equals
@@ -535,8 +554,9 @@ def test_bad_parameters_are_an_error_status_with_a_logged_message(paper_fmu, key
 def test_a_choice_the_fmu_cannot_run_is_an_error_naming_controller_kind(
     paper_fmu, external, item, words
 ):
-    """The built-in lqr_observer needs observer matrices that are not in the configuration;
-    an enumeration value that is no item is rejected the same way, at
+    """The built-in lqr_observer runs only sampled (the paper FMU has controller.period = 0:
+    the continuous observer is no steppable plant); an enumeration value that is no item is
+    rejected the same way, at
     fmi2ExitInitializationMode with the key in the logged message."""
     logged = _Logged()
     fmu, vr = _instance(paper_fmu, logged)
