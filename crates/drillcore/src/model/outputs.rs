@@ -150,7 +150,7 @@ struct Inputs {
 
 impl Simulation {
     /// An empty simulation with room for `n` output samples (for a system that wraps the
-    /// drillstring and records with [`Simulation::record_controlled`]).
+    /// drillstring and records its samples, e.g. the observer loop).
     pub fn with_capacity(n: usize, f_bar: f64) -> Self {
         Self {
             t: Vec::with_capacity(n),

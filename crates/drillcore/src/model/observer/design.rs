@@ -29,7 +29,7 @@
 //!   "Computing integrals involving the matrix exponential", IEEE TAC 23 (1978) 395–404),
 //!   V_d = V / T and P from the DARE P = Φ P Φᵀ − Φ P Cᵀ (C P Cᵀ + V_d)⁻¹ C P Φᵀ + W_d.
 //!
-//! The Riccati equations are solved by [`riccati`](super::riccati) (structure-preserving
+//! The Riccati equations are solved by the crate-private `riccati` module (structure-preserving
 //! doubling); a design that fails (no stabilising solution, not finite) is an
 //! [`ObserverError::Design`] naming `controller.kind`.
 
