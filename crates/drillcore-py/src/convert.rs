@@ -142,11 +142,14 @@ pub fn config_err(py: Python<'_>, e: &ConfigError) -> PyErr {
     build().unwrap_or_else(|_| PyValueError::new_err(e.message.clone()))
 }
 
-/// Maps a core error: configuration errors to `ConfigError` naming the key, integration
-/// failures to `RuntimeError` with their time.
+/// Maps a core error: configuration errors to `ConfigError` naming the key, a rejected
+/// argument to `ValueError` naming it, integration failures to `RuntimeError` with their time.
 pub fn model_err(py: Python<'_>, e: &ModelError) -> PyErr {
     match e.config_error() {
         Some(c) => config_err(py, &c),
+        None if matches!(e, ModelError::InvalidArgument { .. }) => {
+            PyValueError::new_err(e.to_string())
+        }
         None => PyRuntimeError::new_err(e.to_string()),
     }
 }

@@ -4,6 +4,7 @@
 
 use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 
+use drillcore::config::text::repr;
 use drillcore::model::formation::resolve;
 use drillcore::model::{
     self, ControlError, Drive, Measurement, ModelError, Recording, SampledLaw, Sensors,
@@ -86,7 +87,7 @@ impl PyMeasurement {
         let fields: Vec<String> = self
             .fields()
             .iter()
-            .map(|(name, v)| format!("{name}={v}"))
+            .map(|(name, v)| format!("{name}={}", repr(*v)))
             .collect();
         format!("Measurement({})", fields.join(", "))
     }
@@ -152,7 +153,7 @@ impl SampledLaw for PyLaw {
                          but returned {} {} at t = {} s",
                         ty.unwrap_or_default(),
                         out.repr().map(|r| r.to_string()).unwrap_or_default(),
-                        m.t
+                        repr(m.t)
                     );
                     fail(PyTypeError::new_err(message.clone()), message)
                 }
@@ -199,19 +200,20 @@ fn finished() -> PyErr {
     PyRuntimeError::new_err("the simulator has finished: finish() was called")
 }
 
-/// Maps a stepping error: a bad state or time is a `ValueError`, a configuration error a
+/// Maps a stepping error: a bad argument (time, setpoint, voltage, state component; the error
+/// names it) or state is a `ValueError`, a configuration error a
 /// `ConfigError`, a failed controller the exception it raised (with the simulated time added as
 /// a note) or a `ValueError`, an integration failure a `RuntimeError` with its time.
 fn step_err(py: Python<'_>, e: &ModelError, stored: Option<PyErr>) -> PyErr {
     match (e, stored) {
         (ModelError::Control(c), Some(err)) => {
-            let note = format!("raised by the controller at simulated t = {} s", c.t);
+            let note = format!("raised by the controller at simulated t = {} s", repr(c.t));
             let _ = err.value(py).call_method1("add_note", (note,));
             err
         }
-        (ModelError::Control(_), None) | (ModelError::InvalidState(_), _) => {
-            PyValueError::new_err(e.to_string())
-        }
+        (ModelError::Control(_), None)
+        | (ModelError::InvalidState(_), _)
+        | (ModelError::InvalidArgument { .. }, _) => PyValueError::new_err(e.to_string()),
         _ => model_err(py, e),
     }
 }

@@ -24,6 +24,7 @@
 //! observer designed in the core, [`RunConfig::observer`]).
 //! How to add a parameter or an option: `docs/configuration.md`.
 
+pub mod budget;
 mod run;
 pub mod schema;
 #[cfg(feature = "serde")]
@@ -33,6 +34,7 @@ mod toml_file;
 mod value;
 
 pub use crate::input::{text, ConfigError, ErrorKind};
+pub use budget::{Keys, BYTES_PER_SAMPLE, MAX_SENSOR_HISTORY, MAX_STEPS_AT_MAX_STEP};
 pub use schema::{Field, Hint, Kind, Range, FIELDS, SECTIONS};
 pub use value::Value;
 
@@ -437,10 +439,10 @@ impl RunConfig {
             .collect()
     }
 
-    /// Checks the relations between fields: those of each section, the sensors against the
-    /// controller's sample period ([`RunConfig::check_sensors`]), the initial offset inside the
-    /// clearance, the output grid within its budget and a largest step that does not force
-    /// more than [`MAX_STEPS_AT_MAX_STEP`] steps.
+    /// Checks the relations between fields: those of each section, the controller's sample
+    /// period and the sensors against it ([`RunConfig::check_sensors`]) within their budgets,
+    /// the initial offset inside the clearance, the output grid within its budget and a largest
+    /// step that does not force more than [`MAX_STEPS_AT_MAX_STEP`] steps ([`budget`]).
     pub fn validate(&self) -> Result<(), ConfigError> {
         for section in SECTIONS {
             self.check_section(section)
@@ -459,45 +461,12 @@ impl RunConfig {
             );
             return Err(e);
         }
-        let samples = (r.t_end / r.dt).floor() + 1.0;
-        if samples > r.max_samples as f64 {
-            let mut e = ConfigError::value(
-                "run.dt",
-                format!(
-                    "run.t_end = {} s with run.dt = {} s gives {} output samples (about {} \
-                     bytes stored), above the budget run.max_samples = {}: raise run.dt or \
-                     run.max_samples, or shorten run.t_end",
-                    text::g(r.t_end),
-                    text::g(r.dt),
-                    text::g(samples),
-                    text::g(samples * BYTES_PER_SAMPLE),
-                    r.max_samples
-                ),
-                format!(
-                    ">= {} s",
-                    text::g(r.t_end / (r.max_samples as f64 - 1.0).max(1.0))
-                ),
-            );
-            e.number = Some(r.dt);
-            e.value = Some(text::repr(r.dt));
-            return Err(e);
-        }
-        let s = &self.solver;
-        let floor = r.t_end / MAX_STEPS_AT_MAX_STEP;
-        if s.max_step < floor {
-            let allowed = format!(
-                ">= run.t_end / {} = {} s",
-                text::g(MAX_STEPS_AT_MAX_STEP),
-                text::g(floor)
-            );
-            let mut e = ConfigError::out_of_range("solver.max_step", s.max_step, allowed, None);
-            e.message.push_str(&format!(
-                " (steps of at most {} s would need more than {} steps to reach run.t_end = {} s)",
-                text::g(s.max_step),
-                text::g(MAX_STEPS_AT_MAX_STEP),
-                text::g(r.t_end)
-            ));
-            return Err(e);
+        budget::check_output(r.t_end, r.dt, r.max_samples, &Keys::CONFIG)?;
+        budget::check_max_step(r.t_end, self.solver.max_step, &Keys::CONFIG)?;
+        let period = self.controller.period;
+        budget::check_period(period, r.t_end, self.solver.max_steps, &Keys::CONFIG)?;
+        if period > 0.0 {
+            budget::check_sensors(&self.sensors, period, r.t_end)?;
         }
         Ok(())
     }
@@ -665,6 +634,7 @@ impl RunConfig {
             max_step: s.max_step,
             event_samples: s.event_samples,
             max_steps: s.max_steps,
+            max_samples: self.run.max_samples,
             cancel: None,
         }
     }
@@ -685,13 +655,6 @@ impl Params {
         check_params(self).map_err(|e| ModelError::InvalidConfig(e.with_prefix("params")))
     }
 }
-
-/// Most steps a run may be forced to take by `solver.max_step` (t_end / max_step): a smaller
-/// largest step is a slip that would run for minutes.
-pub const MAX_STEPS_AT_MAX_STEP: f64 = 1e7;
-
-/// Memory of one stored output sample of a single run (states, signals, mode), bytes.
-pub const BYTES_PER_SAMPLE: f64 = 420.0;
 
 /// Checks the Table 1 parameters: every field against its range in the schema, then the
 /// relations d_i < d_o < d_h, d̄_i < d̄_o, e_0 < d_o / 2, ROP > 0 (Eq. 13) and finite

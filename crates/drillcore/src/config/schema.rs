@@ -326,6 +326,37 @@ impl Field {
         self.used_by.is_none_or(|u| (u.test)(cfg))
     }
 
+    /// `v` against the range of this real field, the error naming `name` (the caller's
+    /// spelling of the key, e.g. a `ModelOptions` field).
+    pub fn check_real(&self, name: &str, v: f64) -> Result<(), ConfigError> {
+        let range = self.range().unwrap_or(Range::ANY);
+        if v.is_finite() && range.contains(v) {
+            return Ok(());
+        }
+        Err(ConfigError::out_of_range(name, v, self.allowed(), None))
+    }
+
+    /// `v` against the bounds of this integer field, the error naming `name`.
+    pub fn check_count(&self, name: &str, v: usize) -> Result<(), ConfigError> {
+        match self.kind {
+            Kind::Count { lo, hi, .. } if v < lo || v > hi => Err(ConfigError::out_of_range(
+                name,
+                v as f64,
+                self.allowed(),
+                None,
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    /// The allowed values of a real field or of the values of a schedule.
+    pub fn range(&self) -> Option<Range> {
+        match self.kind {
+            Kind::Real { range, .. } | Kind::Points { range, .. } => Some(range),
+            _ => None,
+        }
+    }
+
     /// The allowed values in words (`>= 1000 N`, `one of ('impact', 'compliant')`).
     pub fn allowed(&self) -> String {
         match self.kind {
@@ -634,7 +665,7 @@ pub fn section_fields(section: &str) -> impl Iterator<Item = &'static Field> + '
 }
 
 /// The range of a desired rotary speed, `params.omega_d` and the points of `setpoint.omega_d`.
-const OMEGA_D: Range = Range::new(Some(0.0), Some(100.0), false, true);
+pub const OMEGA_D: Range = Range::new(Some(0.0), Some(100.0), false, true);
 
 macro_rules! param {
     ($name:ident, $sym:literal, $unit:literal, $range:expr, $hint:ident, $doc:literal) => {
@@ -841,6 +872,17 @@ const fn pi_kinds(c: &RunConfig) -> bool {
 const fn torque_kind(c: &RunConfig) -> bool {
     matches!(c.controller.kind, ControllerKind::TorqueFeedback)
 }
+
+/// The range of a sampled-data controller's period `controller.period` when it is not 0 (the
+/// continuous law): a period below a microsecond (a megahertz loop, far above any drive's) is
+/// a unit slip. `RunConfig::validate` also keeps t_end / period within `solver.max_steps`.
+pub const SAMPLED_PERIOD: Range = Range::at_least(1e-6);
+
+/// The range of a motor voltage V_c held by `Simulator::set_voltage` (no configuration key
+/// sets one): the Table 1 drive runs near 500 V and drilling drives are rated below about
+/// 1 kV (medium-voltage motors below 15 kV), so a magnitude above 100 kV is a unit slip (mV,
+/// kV) rather than a drive.
+pub const VOLTAGE: Range = Range::new(Some(-1e5), Some(1e5), true, true);
 
 /// Upper bound of a length field: a diameter or offset above 5 m is a unit slip.
 const LENGTH: Range = Range::new(Some(0.0), Some(5.0), false, true);
@@ -1188,7 +1230,7 @@ pub static FIELDS: &[Field] = &[
         "s",
         Range::NON_NEGATIVE,
         None,
-        "sample period of a sampled-data controller with zero-order hold; 0 = continuous (the law inside every right-hand side)"
+        "sample period of a sampled-data controller with zero-order hold (>= 1e-06 s and at most solver.max_steps samples per run); 0 = continuous (the law inside every right-hand side)"
     ),
     // Sensors of a sampled-data controller (drillcore::model::sensor; controller.period > 0)
     // table_angle

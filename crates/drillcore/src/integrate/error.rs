@@ -1,14 +1,16 @@
 //! Typed integration errors. Every failure during integration carries the time at which it
-//! happened.
+//! happened. Numbers are written as Python's `repr` writes them (`1e-300`, not 300 digits).
 
 use thiserror::Error;
+
+use crate::input::text::repr;
 
 /// Why an integration could not start or could not finish.
 #[derive(Clone, Debug, Error, PartialEq)]
 #[non_exhaustive]
 pub enum SolveError {
     /// An option is outside its allowed range.
-    #[error("invalid option `{name}` = {value}: must be {allowed}")]
+    #[error("invalid option `{name}` = {}: must be {allowed}", repr(*.value))]
     InvalidOption {
         /// Option name, as spelled in [`crate::integrate::Options`].
         name: &'static str,
@@ -18,7 +20,11 @@ pub enum SolveError {
         allowed: &'static str,
     },
     /// `t_end` is not after `t0`, or either is not finite.
-    #[error("invalid time span [{t0}, {t_end}]: t0 and t_end must be finite with t_end > t0")]
+    #[error(
+        "invalid time span [{}, {}]: t0 and t_end must be finite with t_end > t0",
+        repr(*.t0),
+        repr(*.t_end)
+    )]
     InvalidTimeSpan {
         /// Start time.
         t0: f64,
@@ -26,7 +32,7 @@ pub enum SolveError {
         t_end: f64,
     },
     /// Output times must be finite, non-decreasing and inside `[t0, t_end]`.
-    #[error("invalid output time {t} at position {index}: output times must be non-decreasing and inside [t0, t_end]")]
+    #[error("invalid output time {} at position {index}: output times must be non-decreasing and inside [t0, t_end]", repr(*.t))]
     InvalidOutputTime {
         /// Position in the output-time slice.
         index: usize,
@@ -34,7 +40,7 @@ pub enum SolveError {
         t: f64,
     },
     /// A component of the initial state is NaN or infinite.
-    #[error("initial state component {index} is not finite ({value})")]
+    #[error("initial state component {index} is not finite ({})", repr(*.value))]
     NonFiniteInitialState {
         /// Component index.
         index: usize,
@@ -42,19 +48,19 @@ pub enum SolveError {
         value: f64,
     },
     /// The right-hand side (or the state after a jump) became NaN or infinite.
-    #[error("the right-hand side or state became non-finite at t = {t}")]
+    #[error("the right-hand side or state became non-finite at t = {}", repr(*.t))]
     NonFinite {
         /// Time of the last finite state.
         t: f64,
     },
     /// A stop was requested through [`Options::cancel`](crate::integrate::Options::cancel).
-    #[error("interrupted at t = {t}")]
+    #[error("interrupted at t = {}", repr(*.t))]
     Interrupted {
         /// Time reached.
         t: f64,
     },
     /// The step size fell below the floor (`Options::min_step`, or 10 ulp of `t`).
-    #[error("step size {h:e} too small at t = {t}")]
+    #[error("step size {h:e} too small at t = {}", repr(*.t))]
     StepSizeTooSmall {
         /// Time of the failure.
         t: f64,
@@ -62,7 +68,7 @@ pub enum SolveError {
         h: f64,
     },
     /// The step budget `Options::max_steps` was used up.
-    #[error("step budget of {max_steps} steps used up at t = {t}")]
+    #[error("step budget of {max_steps} steps used up at t = {}", repr(*.t))]
     TooManySteps {
         /// Time of the failure.
         t: f64,
@@ -71,7 +77,7 @@ pub enum SolveError {
     },
     /// More than `Options::zeno_events` events inside a time window of `Options::zeno_window`:
     /// the events accumulate (Zeno behaviour).
-    #[error("events accumulate at t = {t}: {events} events within {window:e} s")]
+    #[error("events accumulate at t = {}: {events} events within {window:e} s", repr(*.t))]
     EventAccumulation {
         /// Time of the last event.
         t: f64,

@@ -70,6 +70,28 @@ impl EventRate {
     }
 }
 
+/// Non-decreasing output times read by index: a slice, or a grid computed on the fly (so a
+/// long run stores none of them).
+pub trait OutputTimes {
+    /// How many times.
+    fn len(&self) -> usize;
+    /// Whether there are none.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Time `i` (`i < len()`).
+    fn at(&self, i: usize) -> f64;
+}
+
+impl OutputTimes for [f64] {
+    fn len(&self) -> usize {
+        <[f64]>::len(self)
+    }
+    fn at(&self, i: usize) -> f64 {
+        self[i]
+    }
+}
+
 /// Factor on the root tolerance that sets the re-fire guard after an event.
 const GUARD_FACTOR: f64 = 10.0;
 
@@ -261,11 +283,11 @@ impl<const N: usize> Integrator<N> {
     /// [`Integrator::advance_to`] that, once the stages are evaluated outside
     /// ([`Integrator::await_stages`]), returns `Ok(None)` when the next attempt is posted; the
     /// same call again (with the rest of `t_out`) goes on after [`Integrator::fulfil`].
-    pub(crate) fn advance_or_post<S: System<N>>(
+    pub(crate) fn advance_or_post<S: System<N>, T: OutputTimes + ?Sized>(
         &mut self,
         sys: &mut S,
         t_stop: f64,
-        t_out: &[f64],
+        t_out: &T,
         out: &mut dyn FnMut(&S, f64, &SVector<f64, N>),
     ) -> Result<Option<Termination>, SolveError> {
         let t0 = self.stepper.t;
@@ -275,7 +297,8 @@ impl<const N: usize> Integrator<N> {
         if !std::mem::take(&mut self.suspended) {
             // (A call going on after a suspension has the rest of the checked times.)
             let mut previous = t0;
-            for (index, &t) in t_out.iter().enumerate() {
+            for index in 0..t_out.len() {
+                let t = t_out.at(index);
                 if !(t >= previous && t <= t_stop) {
                     return Err(SolveError::InvalidOutputTime { index, t });
                 }
@@ -389,16 +412,16 @@ fn check_state<const N: usize>(y: &SVector<f64, N>) -> Result<(), SolveError> {
 
 /// Emits the outputs at requested times up to and including `t_upto`, with the state at each
 /// given by `state` (the last step's dense output, or a fixed state at the very end).
-fn emit<const N: usize, S: System<N>>(
+fn emit<const N: usize, S: System<N>, T: OutputTimes + ?Sized>(
     sys: &S,
-    t_out: &[f64],
+    t_out: &T,
     next: &mut usize,
     t_upto: f64,
     state: impl Fn(f64) -> SVector<f64, N>,
     out: &mut dyn FnMut(&S, f64, &SVector<f64, N>),
 ) {
-    while *next < t_out.len() && t_out[*next] <= t_upto {
-        let t = t_out[*next];
+    while *next < t_out.len() && t_out.at(*next) <= t_upto {
+        let t = t_out.at(*next);
         out(sys, t, &state(t));
         *next += 1;
     }

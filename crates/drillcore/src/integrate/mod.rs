@@ -71,7 +71,7 @@ mod tableau;
 
 pub use cancel::Cancel;
 pub use error::SolveError;
-pub use integrator::{EventHit, Integrator, Termination};
+pub use integrator::{EventHit, Integrator, OutputTimes, Termination};
 pub use options::{Options, Stats};
 pub use solve::{solve, solve_dense, Outcome, Solution};
 pub use system::{Direction, Jump, System};

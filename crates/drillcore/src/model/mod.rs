@@ -16,7 +16,8 @@
 //! * [`rhs`]: the equations of motion (Eqs. 1–6) as a pure function [`accelerations`];
 //! * [`wall`]: the impact map (Eqs. 15–17) and sustained-contact mode selection;
 //! * [`hybrid`]: the hybrid system (modes, event functions, jump maps);
-//! * [`log`]: the event log; [`outputs`]: stored outputs and derived signals;
+//! * [`log`]: the event log; [`grid`]: the output grid, computed on the fly; [`outputs`]:
+//!   stored outputs and derived signals;
 //!   [`summary`]: the run summary;
 //! * [`simulator`]: the steppable [`Simulator`] (advance, inputs, state, events, summary);
 //! * [`simulate`](mod@simulate): whole runs, summary-only runs, the public-order derivative.
@@ -28,6 +29,7 @@ pub mod contact;
 pub mod drive;
 pub mod ensemble;
 pub mod formation;
+pub mod grid;
 pub mod hybrid;
 pub mod log;
 pub mod observer;
@@ -44,6 +46,8 @@ pub mod wall;
 
 use thiserror::Error;
 
+use crate::config::budget::{self, Keys};
+use crate::input::text::repr;
 use crate::input::ConfigError;
 use crate::integrate::{Cancel, Options, SolveError};
 
@@ -78,13 +82,14 @@ pub use summary::{Envelope, RunSummary, Sample, Summary, SummaryAccumulator, STI
 
 /// Errors of the drillstring model.
 #[derive(Clone, Debug, Error, PartialEq)]
+#[non_exhaustive]
 pub enum ModelError {
     /// A [`Params`] field is outside its allowed range, or the parameters are inconsistent
     /// (the checks of the configuration schema, `crate::config::check_params`).
     #[error(transparent)]
     InvalidConfig(#[from] ConfigError),
     /// A [`ModelOptions`] field is outside its allowed range.
-    #[error("invalid option `{field}` = {value}: must be {allowed}")]
+    #[error("invalid option `{field}` = {}: must be {allowed}", repr(*.value))]
     InvalidOption {
         /// Field name, as spelled in [`ModelOptions`].
         field: &'static str,
@@ -94,7 +99,7 @@ pub enum ModelError {
         allowed: &'static str,
     },
     /// A field of a formation layer ([`Layer`]) is outside its allowed range.
-    #[error("invalid formation layer {layer} `{field}` = {value}: must be {allowed}")]
+    #[error("invalid formation layer {layer} `{field}` = {}: must be {allowed}", repr(*.value))]
     InvalidLayer {
         /// Layer index (0 = top).
         layer: usize,
@@ -111,12 +116,36 @@ pub enum ModelError {
     /// A sampled controller failed (e.g. a Python callback raised or returned a non-number).
     #[error(transparent)]
     Control(#[from] ControlError),
-    /// A state given to [`Simulator::set_state`] is not allowed.
+    /// A state the integration cannot go on from.
     #[error("invalid state: {0}")]
     InvalidState(String),
+    /// An argument of a [`Simulator`] method (`t` of [`Simulator::advance_to`], `omega_d`,
+    /// `f_0`, `voltage`, a component of [`Simulator::set_state`]) is outside its allowed range;
+    /// the run is unchanged.
+    #[error("{}", argument_text(name, *.value, allowed))]
+    InvalidArgument {
+        /// The argument's name (a state component by its name in [`PUBLIC_NAMES`]).
+        name: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The allowed range, in words, with its unit.
+        allowed: String,
+    },
     /// The integration failed; [`SolveError::time`] gives the time of the failure.
     #[error("integration failed: {0}")]
     Solve(#[from] SolveError),
+}
+
+/// `r = NaN is not finite: allowed …` or `omega_d = 1e+06 is out of range: allowed …`.
+fn argument_text(name: &str, value: f64, allowed: &str) -> String {
+    if value.is_finite() {
+        format!(
+            "{name} = {} is out of range: allowed {allowed}",
+            repr(value)
+        )
+    } else {
+        format!("{name} = {value} is not finite: allowed {allowed}")
+    }
 }
 
 impl ModelError {
@@ -165,16 +194,18 @@ impl ModelError {
                 }
                 c
             }
-            ModelError::Solve(_) | ModelError::Control(_) | ModelError::InvalidState(_) => {
-                return None
-            }
+            ModelError::Solve(_)
+            | ModelError::Control(_)
+            | ModelError::InvalidState(_)
+            | ModelError::InvalidArgument { .. } => return None,
         })
     }
 
     /// A short machine-readable name: `invalid_config` for parameters, options and layers;
     /// for integration failures `step_size_too_small`, `too_many_steps`,
     /// `event_accumulation`, `non_finite`, `interrupted` or `invalid_input`;
-    /// `controller_error` for a failed sampled controller, `invalid_state` for a rejected state.
+    /// `controller_error` for a failed sampled controller, `invalid_state` for a state the run
+    /// cannot go on from, `invalid_argument` for a rejected argument of a [`Simulator`] method.
     pub fn kind(&self) -> &'static str {
         use crate::integrate::SolveError as S;
         match self {
@@ -189,6 +220,7 @@ impl ModelError {
             ModelError::Solve(S::Interrupted { .. }) => "interrupted",
             ModelError::Control(_) => "controller_error",
             ModelError::InvalidState(_) => "invalid_state",
+            ModelError::InvalidArgument { .. } => "invalid_argument",
             ModelError::Solve(_) => "invalid_input",
         }
     }
@@ -312,6 +344,9 @@ pub struct ModelOptions {
     pub event_samples: usize,
     /// Step budget. Default 10 000 000.
     pub max_steps: usize,
+    /// Budget of output samples ⌊t_end / output_dt⌋ + 1 (`run.max_samples`): stored with
+    /// [`Recording::Full`], evaluated for the summary otherwise. Default 5 000 000.
+    pub max_samples: usize,
     /// A flag that stops the run at its next step (the outputs so far are kept and the
     /// failure is `interrupted`). Default none.
     pub cancel: Option<Cancel>,
@@ -333,7 +368,11 @@ impl ModelOptions {
         iopts
     }
 
-    /// Checks the options (the controller gains, tolerances, times and contact settings).
+    /// Checks the options (the controller gains, tolerances, times and contact settings) and
+    /// the budgets of the configuration schema (`config::budget`, the sentences of
+    /// `RunConfig::validate` naming these fields): the output samples within `max_samples`,
+    /// 0 < `output_dt` ≤ `t_end`, t_end / max_step within the step floor, a sampled law's
+    /// period and its sensors (their histories) within theirs.
     pub fn validate(&self, p: &Params) -> Result<(), ModelError> {
         fn bad(field: &'static str, value: f64, allowed: &'static str) -> ModelError {
             ModelError::InvalidOption {
@@ -376,6 +415,29 @@ impl ModelOptions {
                 return Err(bad(field, value, allowed));
             }
         }
+        // The bounds of the schema beyond the signs above: rtol < 1, and the counts.
+        schema_field("solver.rtol")
+            .check_real("rtol", self.rtol)
+            .map_err(ModelError::InvalidConfig)?;
+        let counts = [
+            ("event_samples", "solver.event_samples", self.event_samples),
+            ("max_steps", "solver.max_steps", self.max_steps),
+            ("max_samples", "run.max_samples", self.max_samples),
+        ];
+        for (field, key, v) in counts {
+            schema_field(key)
+                .check_count(field, v)
+                .map_err(ModelError::InvalidConfig)?;
+        }
+        let config = |e: ConfigError| ModelError::InvalidConfig(e);
+        let keys = &Keys::OPTIONS;
+        budget::check_output(self.t_end, self.output_dt, self.max_samples, keys).map_err(config)?;
+        budget::check_max_step(self.t_end, self.max_step, keys).map_err(config)?;
+        let period = self.controller_period;
+        budget::check_period(period, self.t_end, self.max_steps, keys).map_err(config)?;
+        if period > 0.0 {
+            budget::check_sensors(&self.sensors, period, self.t_end).map_err(config)?;
+        }
         if let TobModel::Arm(a) = self.tob_model {
             if !(a > 0.0 && a.is_finite()) {
                 return Err(bad("friction_arm", a, "> 0 (m)"));
@@ -415,6 +477,11 @@ impl ModelOptions {
         }
         Ok(())
     }
+}
+
+/// The schema's field of `key` (a key of the schema, by construction).
+fn schema_field(key: &str) -> &'static crate::config::Field {
+    crate::config::schema::field_of_key(key).expect("a key of the schema")
 }
 
 /// A validated model: parameters, options and the constants precomputed from them once.

@@ -243,12 +243,8 @@ impl Simulation {
     }
 }
 
-/// Output grid 0, dt, 2dt, … ≤ t_end, with t_end appended when it is not on the grid.
+/// Output grid 0, dt, 2dt, … ≤ t_end, with t_end appended when it is not on the grid
+/// ([`OutputGrid`](super::grid::OutputGrid) collected).
 pub fn output_times(t_end: f64, dt: f64) -> Vec<f64> {
-    let n = (t_end / dt + 1e-9).floor() as usize;
-    let mut t: Vec<f64> = (0..=n).map(|k| (k as f64 * dt).min(t_end)).collect();
-    if t_end - t[n] > 1e-9 * dt {
-        t.push(t_end);
-    }
-    t
+    super::grid::OutputGrid::new(t_end, dt).iter().collect()
 }

@@ -17,6 +17,9 @@ use super::rhs::wob_at;
 use super::setpoint::Setpoint;
 use super::state::{idx, State};
 use super::Model;
+use crate::config::budget::MAX_SENSOR_HISTORY;
+use crate::input::text::g;
+use crate::input::ConfigError;
 
 /// Number of measured signals.
 pub const N_SIGNALS: usize = 6;
@@ -140,7 +143,8 @@ pub struct Timing {
 
 impl Timing {
     /// The timing of `sensor` read every `period` seconds (its period and delay are whole
-    /// multiples of `period`, checked by the configuration).
+    /// multiples of `period`, checked by the configuration; a count too large for `usize`
+    /// saturates, and `config::budget::check_sensors` keeps it within the history budget).
     pub fn of(sensor: &Sensor, period: f64) -> Self {
         let samples = |x: f64| (x / period).round() as usize;
         Self {
@@ -157,7 +161,33 @@ impl Timing {
 
     /// How many past samples [`Timing::taken`] reaches back, plus the current one.
     pub fn depth(&self) -> usize {
-        self.lag + self.every + 1
+        self.lag.saturating_add(self.every).saturating_add(1)
+    }
+}
+
+/// Refuses timings whose history is deeper than [`MAX_SENSOR_HISTORY`] samples (the check of
+/// the buffers sized from them, by the bank and the sampled observer), naming the delay of the
+/// first such signal of `sensors`.
+pub fn check_depth(timing: &[Timing], sensors: &Sensors, period: f64) -> Result<(), ConfigError> {
+    match timing
+        .iter()
+        .position(|t| t.depth() as f64 > MAX_SENSOR_HISTORY)
+    {
+        None => Ok(()),
+        Some(i) => {
+            let key = format!("sensors.{}_delay", SIGNALS[i]);
+            let allowed = format!(
+                "a delay and period of at most {} samples of {} s together",
+                g(MAX_SENSOR_HISTORY),
+                g(period)
+            );
+            Err(ConfigError::out_of_range(
+                &key,
+                sensors.signals[i].delay,
+                allowed,
+                None,
+            ))
+        }
     }
 }
 
@@ -195,23 +225,26 @@ pub struct SensorBank {
 
 impl SensorBank {
     /// The sensors of `sensors` read every `period` seconds (the controller's sample period;
-    /// their periods and delays are whole multiples of it, checked by the configuration).
-    pub fn new(sensors: Sensors, period: f64) -> Self {
+    /// their periods and delays are whole multiples of it, checked by the configuration). A
+    /// history deeper than [`MAX_SENSOR_HISTORY`] samples is refused before it is allocated,
+    /// naming the delay.
+    pub fn new(sensors: Sensors, period: f64) -> Result<Self, ConfigError> {
         let timing = sensors.signals.map(|s| Timing::of(&s, period));
+        check_depth(&timing, &sensors, period)?;
         let depth = timing.iter().map(Timing::depth).max().unwrap_or(1);
         let rng = std::array::from_fn(|i| {
             let mut r = ChaCha8Rng::seed_from_u64(sensors.seed);
             r.set_stream(i as u64);
             r
         });
-        Self {
+        Ok(Self {
             sensors,
             timing,
             history: vec![[0.0; N_SIGNALS]; depth],
             k: 0,
             last: [None; N_SIGNALS],
             rng,
-        }
+        })
     }
 
     /// The sensors it reads.
@@ -278,7 +311,7 @@ mod tests {
             delay: 0.2,
             ..Sensor::default()
         };
-        let mut bank = SensorBank::new(s, 0.1);
+        let mut bank = SensorBank::new(s, 0.1).unwrap();
         let got: Vec<[f64; 6]> = (0..8)
             .map(|k| bank.read(&exact(k as f64 * 0.1, k as f64)).values())
             .collect();
@@ -295,6 +328,18 @@ mod tests {
     }
 
     #[test]
+    fn a_history_beyond_its_budget_is_refused_before_it_is_sized() {
+        let mut s = Sensors::default();
+        s.signals[1].delay = 1e8;
+        let e = SensorBank::new(s, 0.01).unwrap_err();
+        assert_eq!(e.key, "sensors.table_speed_delay");
+        // Counts beyond usize saturate instead of overflowing.
+        let t = Timing::of(&s.signals[1], 1e-300);
+        assert_eq!(t.depth(), usize::MAX);
+        assert!(SensorBank::new(s, 1e-300).is_err());
+    }
+
+    #[test]
     fn noise_is_reproducible_held_per_sample_and_has_its_spread() {
         let mut s = Sensors {
             seed: 7,
@@ -308,7 +353,7 @@ mod tests {
             ..Sensor::default()
         };
         let run = |s: Sensors| {
-            let mut bank = SensorBank::new(s, 0.1);
+            let mut bank = SensorBank::new(s, 0.1).unwrap();
             (0..4000)
                 .map(|k| bank.read(&exact(k as f64 * 0.1, 1.0)).values())
                 .collect::<Vec<_>>()

@@ -16,13 +16,17 @@
 
 use std::sync::Arc;
 
+use crate::config::budget::{self, Keys};
+use crate::config::schema::{self, Range, VOLTAGE};
+use crate::input::text::g;
 use crate::integrate::{Cancel, Integrator, Options, Stats, Termination};
 
 use super::drive::{ContinuousLaw, ControlError, CustomLaw, SampledController, SampledLaw};
 use super::formation::Formation;
+use super::grid::OutputGrid;
 use super::hybrid::{lateral_r, Drillstring};
 use super::log::ModelEvent;
-use super::outputs::{output_times, Simulation};
+use super::outputs::Simulation;
 use super::sensor::{is_whole_samples, Measurement, SensorBank, Sensors, SIGNALS};
 use super::setpoint::{Interpolation, Schedule};
 use super::state::{to_internal, to_public, State};
@@ -98,12 +102,26 @@ struct Sampler {
 }
 
 impl Sampler {
-    fn new(law: Box<dyn SampledLaw>, sensors: Sensors, t0: f64) -> Result<Self, ModelError> {
+    /// The law `law` on `sensors` sampled from `t0` on in a run of `opts`: its period and the
+    /// sensors are checked against their budgets before the sensor history is sized.
+    fn new(
+        law: Box<dyn SampledLaw>,
+        sensors: Sensors,
+        t0: f64,
+        opts: &ModelOptions,
+    ) -> Result<Self, ModelError> {
         let period = law.period();
         check_sensors(&sensors, period)?;
+        let keys = Keys {
+            period: "controller.period",
+            ..Keys::OPTIONS
+        };
+        let span = opts.t_end - t0;
+        budget::check_period(period, span, opts.max_steps, &keys)?;
+        budget::check_sensors(&sensors, period, opts.t_end)?;
         Ok(Self {
             law,
-            bank: SensorBank::new(sensors, period),
+            bank: SensorBank::new(sensors, period)?,
             period,
             t0,
             k: 0,
@@ -139,7 +157,8 @@ pub struct Simulator {
     run: Integrator<11>,
     sampler: Option<Sampler>,
     recording: Recording,
-    times: Vec<f64>,
+    /// The output grid, computed on the fly (a summary-only run stores no output times).
+    times: OutputGrid,
     next_out: usize,
     sim: Simulation,
     acc: SummaryAccumulator,
@@ -188,11 +207,11 @@ impl Simulator {
                 sys.model.options.controller = manual(v)?;
                 None
             }
-            Drive::Sampled { law, sensors } => Some(Sampler::new(law, sensors, 0.0)?),
+            Drive::Sampled { law, sensors } => Some(Sampler::new(law, sensors, 0.0, opts)?),
         };
         let y0 = sys.model.initial_state();
         let run = Integrator::new(&sys, 0.0, y0, opts.integrator_options::<11>())?;
-        let times = output_times(opts.t_end, opts.output_dt);
+        let times = OutputGrid::new(opts.t_end, opts.output_dt);
         let n_full = if recording == Recording::Full {
             times.len()
         } else {
@@ -310,7 +329,7 @@ impl Simulator {
     ) -> Result<(), ModelError> {
         let now = self.run.t();
         let eps = SAME_INSTANT * self.t_end().abs().max(1.0);
-        let mut next = Sampler::new(law, sensors, now)?;
+        let mut next = Sampler::new(law, sensors, now, &self.sys.model.options)?;
         self.sys.custom_law = None;
         let going_on = self.sampler.take().filter(|old| {
             old.period == next.period
@@ -334,9 +353,11 @@ impl Simulator {
         self.refresh()
     }
 
-    /// Sets the desired rotary speed to `omega_d` (rad/s, > 0) from now on, replacing any
-    /// schedule; Eq. 21's reference angle ∫ω_d dt stays continuous.
+    /// Sets the desired rotary speed to `omega_d` (rad/s, in the range of `params.omega_d`,
+    /// (0, 100]) from now on, replacing any schedule; Eq. 21's reference angle ∫ω_d dt stays
+    /// continuous.
     pub fn set_omega_d(&mut self, omega_d: f64) -> Result<(), ModelError> {
+        check_argument("omega_d", omega_d, setpoint_range("omega_d"), "rad/s")?;
         let t = self.run.t();
         let sp = &mut self.sys.model.options.setpoints;
         let angle = sp.at(&self.sys.model.params, t).angle;
@@ -353,9 +374,11 @@ impl Simulator {
         self.refresh()
     }
 
-    /// Sets the applied WOB F_0 to `f_0` (N, ≥ 0) from now on, replacing any schedule (the hook
-    /// load F̄ changes by as much; docs/model.md, "Setpoint schedules").
+    /// Sets the applied WOB F_0 to `f_0` (N, in the range of the points of `setpoint.f_0`,
+    /// ≥ 0) from now on, replacing any schedule (the hook load F̄ changes by as much;
+    /// docs/model.md, "Setpoint schedules").
     pub fn set_f_0(&mut self, f_0: f64) -> Result<(), ModelError> {
+        check_argument("f_0", f_0, setpoint_range("f_0"), "N")?;
         let t = self.run.t();
         let sp = &mut self.sys.model.options.setpoints;
         // F_0(0) stays the start value that F̄ balances; the step comes right after it if the
@@ -368,24 +391,29 @@ impl Simulator {
     }
 
     /// Replaces the state (public order, SI units) at the current time. Every component must be
-    /// finite and the collar inside the borehole, r < c; the wall mode becomes free flight and
-    /// the step size is chosen anew.
+    /// finite and the collar inside the borehole, 0 ≤ r < c (the range of `run.r0`); the wall
+    /// mode becomes free flight and the step size is chosen anew. A rejected component is
+    /// [`ModelError::InvalidArgument`] naming it.
     pub fn set_state(&mut self, state: [f64; 11]) -> Result<(), ModelError> {
+        let names = super::PUBLIC_NAMES;
         if let Some(i) = state.iter().position(|v| !v.is_finite()) {
-            return Err(ModelError::InvalidState(format!(
-                "{} = {} is not finite",
-                super::PUBLIC_NAMES[i],
-                state[i]
-            )));
+            return Err(ModelError::InvalidArgument {
+                name: names[i],
+                value: state[i],
+                allowed: "any finite value".into(),
+            });
         }
-        let y = to_internal(&state);
         let c = self.sys.model.derived.clearance;
-        let r = lateral_r(&y);
-        if r >= c {
-            return Err(ModelError::InvalidState(format!(
-                "r = {r} m puts the collar at or beyond the borehole wall: r must be < the \
-                 clearance c = {c} m"
-            )));
+        let (r, y) = (state[0], to_internal(&state));
+        if !(0.0..c).contains(&r) || lateral_r(&y) >= c {
+            return Err(ModelError::InvalidArgument {
+                name: names[0],
+                value: r,
+                allowed: format!(
+                    "in [0, {}) m: inside the borehole, below the clearance c",
+                    g(c)
+                ),
+            });
         }
         self.sys.set_free(self.run.t());
         self.run.set_state(&self.sys, y)?;
@@ -425,10 +453,15 @@ impl Simulator {
         let (now, t_end) = (self.run.t(), self.t_end());
         let eps = SAME_INSTANT * t_end.abs().max(1.0);
         if !(t.is_finite() && t > now && t <= t_end + eps) {
-            return Err(ModelError::InvalidState(format!(
-                "cannot advance to t = {t} s: it must be after the current time {now} s and at \
-                 most t_end = {t_end} s"
-            )));
+            return Err(ModelError::InvalidArgument {
+                name: "t",
+                value: t,
+                allowed: format!(
+                    "in ({}, {}] s: after the current time and at most t_end",
+                    g(now),
+                    g(t_end)
+                ),
+            });
         }
         let t = t.min(t_end);
         while self.run.t() < t {
@@ -541,7 +574,7 @@ impl Simulator {
         // Going on after a posted attempt, the segment and its last output are the same.
         let end = match self.segment {
             Some((t, end)) if t == stop => end,
-            _ => first + self.times[first..].partition_point(|&x| x <= stop),
+            _ => self.times.after(first, stop),
         };
         let full = self.recording == Recording::Full;
         // A sampled law's estimate is constant between the samples, which are stops.
@@ -554,7 +587,7 @@ impl Simulator {
         let result = self.run.advance_or_post(
             &mut self.sys,
             stop,
-            &self.times[first..end],
+            &self.times.slice(first, end),
             &mut |s: &Drillstring, t, y| {
                 // The voltage the right-hand side uses at (t, y): what the plant saw.
                 let x = sample(s, t, y, s.voltage(t, y));
@@ -620,15 +653,34 @@ impl Simulator {
     }
 }
 
+/// A held motor voltage `v` (V), in [`VOLTAGE`].
 fn manual(v: f64) -> Result<Controller, ModelError> {
-    if !v.is_finite() {
-        return Err(ModelError::InvalidOption {
-            field: "voltage",
-            value: v,
-            allowed: "finite",
-        });
-    }
+    check_argument("voltage", v, VOLTAGE, "V")?;
     Ok(Controller::Voltage(v))
+}
+
+/// The range of the points of the schedule `setpoint.<name>` in the configuration schema.
+fn setpoint_range(name: &str) -> Range {
+    schema::field("setpoint", name)
+        .and_then(|f| f.range())
+        .expect("a schedule of the schema")
+}
+
+/// `value` of the argument `name` (in `unit`): finite and in `range`.
+fn check_argument(
+    name: &'static str,
+    value: f64,
+    range: Range,
+    unit: &str,
+) -> Result<(), ModelError> {
+    if value.is_finite() && range.contains(value) {
+        return Ok(());
+    }
+    Err(ModelError::InvalidArgument {
+        name,
+        value,
+        allowed: range.text(unit),
+    })
 }
 
 /// Field names of the sensor settings, `sensors.<signal>_<setting>`.

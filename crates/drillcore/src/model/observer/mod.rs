@@ -57,12 +57,13 @@ use super::drive::{ControlError, SampledLaw};
 use super::hybrid::Drillstring;
 use super::outputs::{output_times, Simulation};
 use super::rhs::accelerations;
-use super::sensor::{Measurement, Sensors, Timing};
+use super::sensor::{check_depth, Measurement, Sensors, Timing};
 use super::simulate::{run_full, run_summary};
 use super::simulator::Drive;
 use super::state::{idx, State};
 use super::summary::{sample, Envelope, RunSummary, Sample, SummaryAccumulator};
 use super::{Controller, Formation, Model, ModelError, ModelOptions, Params};
+use crate::config::budget::{self, Keys};
 
 /// Number of model states (the first components of [`ObservedState`]).
 pub const N_MODEL: usize = 11;
@@ -122,7 +123,7 @@ pub enum ObserverError {
         found: String,
     },
     /// A non-finite entry.
-    #[error("observer.{name}[{index}] = {value}: must be finite")]
+    #[error("observer.{name}[{index}] = {}: must be finite", crate::input::text::repr(*.value))]
     NonFinite {
         /// Matrix name.
         name: &'static str,
@@ -567,6 +568,14 @@ impl SampledObserver {
         } else {
             0
         };
+        // The buffers below are sized from the period and the sensors: budgeted first.
+        let keys = Keys {
+            period: "controller.period",
+            ..Keys::OPTIONS
+        };
+        let o = &model.options;
+        budget::check_period(period, o.t_end, o.max_steps, &keys)?;
+        check_depth(&timing, sensors, period)?;
         let depth = timing.iter().map(Timing::depth).max().unwrap_or(1);
         Ok(Self {
             observer,
