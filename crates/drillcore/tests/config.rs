@@ -2,9 +2,11 @@
 //! message a single run gets.
 
 use drillcore::batch::{run_overrides, CaseFormations, Engine, Overrides};
-use drillcore::config::{ControllerKind, RunConfig, Value, FIELDS};
+use drillcore::config::{RunConfig, Value, FIELDS};
 use drillcore::model::{simulate, ModelOptions, Params};
 
+/// An example configuration of the repository (read with the `toml` feature).
+#[cfg(feature = "toml")]
 fn example(name: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../examples")
@@ -17,7 +19,10 @@ fn the_example_files_are_the_paper_cases() {
     let open = RunConfig::from_toml_file(&example("paper_open_loop.toml")).unwrap();
     assert_eq!(open, RunConfig::default());
     let closed = RunConfig::from_toml_file(&example("paper_closed_loop.toml")).unwrap();
-    assert_eq!(closed, RunConfig::paper(ControllerKind::Lqr));
+    assert_eq!(
+        closed,
+        RunConfig::paper(drillcore::config::ControllerKind::Lqr)
+    );
 }
 
 #[cfg(feature = "toml")]

@@ -230,22 +230,41 @@ pub struct Derived {
     pub n_k_m: f64,
 }
 
+/// x⁴ as (x²)², the rounding of `f64::powi(x, 4)` at run time. Powers are written out because
+/// `powi` of a value known at compile time is folded with other roundings (`PI.powi(4)` is 1 ulp
+/// apart in a debug and a release build), which made every chaotic run depend on the build
+/// profile (issue 21, item 14).
+fn pow4(x: f64) -> f64 {
+    let x2 = x * x;
+    x2 * x2
+}
+
+/// x³ as x · x², the rounding of `f64::powi(x, 3)` at run time (see [`pow4`]).
+fn pow3(x: f64) -> f64 {
+    x * (x * x)
+}
+
+/// π⁴ as the release builds have always used it (`PI.powi(4)` folded at compile time, 1 ulp
+/// below the correctly rounded 97.40909103400243): a literal, so every build profile computes
+/// k_0 (A.2) alike and the results computed so far are kept bit for bit.
+const PI_4: f64 = 97.409_091_034_002_42;
+
 impl Derived {
     /// Computes the Appendix A quantities from `p` (no validation).
     pub fn new(p: &Params) -> Self {
-        let i_a = PI * (p.d_o.powi(4) - p.d_i.powi(4)) / 64.0;
-        let i_p = PI * (p.dbar_o.powi(4) - p.dbar_i.powi(4)) / 32.0;
+        let i_a = PI * (pow4(p.d_o) - pow4(p.d_i)) / 64.0;
+        let i_p = PI * (pow4(p.dbar_o) - pow4(p.dbar_i)) / 32.0;
         let shear_modulus = p.young_modulus / (2.0 * (1.0 + p.poisson_ratio));
         let j = 2.0 * p.rho * i_a * p.l_2 + p.rho * i_p * p.l_3 / 3.0;
         let m = p.rho * PI * (p.d_o * p.d_o - p.d_i * p.d_i) * p.l_1 / 8.0;
         let m_f =
             PI * p.rho_f * (p.d_i * p.d_i + p.added_mass_coefficient * p.d_o * p.d_o) * p.l_1 / 8.0;
-        let k_0 = p.young_modulus * i_a * PI.powi(4) / (2.0 * p.l_1.powi(3));
-        let k_tob = PI.powi(3) / (2.0 * p.l_1 * p.l_1);
+        let k_0 = p.young_modulus * i_a * PI_4 / (2.0 * pow3(p.l_1));
+        let k_tob = pow3(PI) / (2.0 * p.l_1 * p.l_1);
         let k_wob = PI * PI / (2.0 * p.l_1);
         let k_t = shear_modulus * i_p / p.l_3;
         let c_h = Self::hydrodynamic_damping(p, DragLength::Diameter);
-        let c_v = PI * p.mu_f * p.d_o.powi(3) * p.l_2 / (2.0 * (p.d_h - p.d_o));
+        let c_v = PI * p.mu_f * pow3(p.d_o) * p.l_2 / (2.0 * (p.d_h - p.d_o));
         let pipe_area = PI * (p.dbar_o * p.dbar_o - p.dbar_i * p.dbar_i);
         let m_a = 2.0 * (m + m_f) + p.rho * pipe_area * p.l_3 / 12.0;
         let k_a = p.young_modulus * pipe_area / (4.0 * p.l_3);
@@ -365,6 +384,19 @@ impl CriticalFrequencies {
 mod tests {
     use super::*;
     use crate::model::ModelError;
+
+    #[test]
+    fn powers_are_written_out_as_powi_rounds_at_run_time() {
+        use std::hint::black_box;
+        // π⁴ = 97.409091034002437236…: the literal is within 2 ulp (1 ulp = 1.4e-14 here).
+        assert!((PI_4 - 97.409_091_034_002_437).abs() <= 2.0 * 1.43e-14);
+        assert_eq!(pow3(PI), black_box(PI).powi(3));
+        for x in [0.1651, 0.0572, 0.127, 0.0953, 3.3e-3, 7.0] {
+            let x = black_box(x);
+            assert_eq!(pow4(x), x.powi(4), "{x}");
+            assert_eq!(pow3(x), x.powi(3), "{x}");
+        }
+    }
 
     #[test]
     fn table1_is_valid_and_rop_positive() {
