@@ -389,7 +389,8 @@ impl PySimulator {
         }
         if !(period.is_finite() && period > 0.0) {
             return Err(PyValueError::new_err(format!(
-                "period = {period}: the sample period must be > 0 and finite (s)"
+                "period = {}: the sample period must be > 0 and finite (s)",
+                repr(period)
             )));
         }
         let mut guard = self.guard()?;

@@ -206,6 +206,55 @@ fn a_huge_sensor_delay_or_period_is_a_field_error_naming_the_key() {
 }
 
 #[test]
+fn a_study_case_with_a_huge_delay_or_tiny_period_fails_alone_on_both_engines() {
+    use drillcore::batch::{run_overrides, CaseFormations, Engine, Overrides};
+    use drillcore::model::ensemble::Width;
+    let mut base = sampled(0.01);
+    base.run.t_end = 1.0;
+    base.run.dt = 0.01;
+    let columns = vec![
+        (
+            "sensors.table_speed_delay".to_string(),
+            vec![0.0, 1e8, 1e6, 0.0, 0.0],
+        ),
+        (
+            "sensors.table_speed_period".to_string(),
+            vec![0.0, 0.0, 0.0, 1e6, 0.0],
+        ),
+        (
+            "controller.period".to_string(),
+            vec![0.01, 0.01, 0.01, 0.01, 1e-300],
+        ),
+    ];
+    let ov = Overrides::new(&base, columns).unwrap();
+    for engine in [Engine::Scalar, Engine::Ensemble(Width::Four)] {
+        let got = run_overrides(
+            &base,
+            &ov,
+            &CaseFormations::Same(Vec::new()),
+            2,
+            None,
+            None,
+            None,
+            engine,
+        )
+        .unwrap();
+        assert!(got[0].ok(), "{:?}", got[0].failure);
+        let keys = [
+            "sensors.table_speed_delay",
+            "sensors.table_speed_delay",
+            "sensors.table_speed_period",
+            "controller.period",
+        ];
+        for (r, key) in got[1..].iter().zip(keys) {
+            let f = r.failure.as_ref().expect("refused");
+            assert_eq!(f.kind(), "invalid_config", "{f}");
+            assert!(f.to_string().starts_with(key), "{f}");
+        }
+    }
+}
+
+#[test]
 fn a_sensor_history_beyond_its_budget_is_refused() {
     // Within t_end, but 1.5e7 controller samples of delay: beyond the history budget.
     let mut cfg = sampled(1e-3);

@@ -388,8 +388,9 @@ mod tests {
     #[test]
     fn powers_are_written_out_as_powi_rounds_at_run_time() {
         use std::hint::black_box;
-        // π⁴ = 97.409091034002437236…: the literal is within 2 ulp (1 ulp = 1.4e-14 here).
-        assert!((PI_4 - 97.409_091_034_002_437).abs() <= 2.0 * 1.43e-14);
+        // π⁴ = 97.4090910340024372…, to which (π²)² rounds; the literal is the next double
+        // below, as `PI.powi(4)` is folded at compile time.
+        assert_eq!(PI_4.to_bits() + 1, (PI * PI * (PI * PI)).to_bits());
         assert_eq!(pow3(PI), black_box(PI).powi(3));
         for x in [0.1651, 0.0572, 0.127, 0.0953, 3.3e-3, 7.0] {
             let x = black_box(x);
