@@ -57,7 +57,7 @@ FIELDS: tuple[dict[str, Any], ...] = (
     {'section': 'controller', 'name': 'kp', 'symbol': 'k_p', 'unit': 'V s/rad', 'doc': 'proportional gain on the table speed error (pi, torque_feedback)', 'hint': '', 'allowed': '>= 0 V s/rad', 'used_by': "('pi', 'torque_feedback')", 'default': 50.0, 'range': (0.0, None, True, True), 'kind': 'real'},
     {'section': 'controller', 'name': 'ki', 'symbol': 'k_i', 'unit': 'V/rad', 'doc': 'integral gain on the table angle error (pi, torque_feedback)', 'hint': '', 'allowed': '>= 0 V/rad', 'used_by': "('pi', 'torque_feedback')", 'default': 20.0, 'range': (0.0, None, True, True), 'kind': 'real'},
     {'section': 'controller', 'name': 'kt', 'symbol': 'k_t', 'unit': 'V/(N m)', 'doc': 'gain on the measured top torque (torque_feedback)', 'hint': '', 'allowed': '>= 0 V/(N m)', 'used_by': "('torque_feedback',)", 'default': 0.05, 'range': (0.0, None, True, True), 'kind': 'real'},
-    {'section': 'controller', 'name': 'period', 'symbol': 'T', 'unit': 's', 'doc': 'sample period of a sampled-data controller with zero-order hold; 0 = continuous (the law inside every right-hand side)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
+    {'section': 'controller', 'name': 'period', 'symbol': 'T', 'unit': 's', 'doc': 'sample period of a sampled-data controller with zero-order hold (>= 1e-06 s and at most solver.max_steps samples per run); 0 = continuous (the law inside every right-hand side)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
     {'section': 'sensors', 'name': 'table_angle_period', 'symbol': 'T_phi_rt', 'unit': 's', 'doc': 'sample period of the table angle phi_rt sensor (a multiple of controller.period; 0 = every controller sample)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
     {'section': 'sensors', 'name': 'table_angle_delay', 'symbol': 'D_phi_rt', 'unit': 's', 'doc': 'delay of the table angle phi_rt measurement (a multiple of controller.period)', 'hint': '', 'allowed': '>= 0 s', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
     {'section': 'sensors', 'name': 'table_angle_noise', 'symbol': 'sigma_phi_rt', 'unit': 'rad', 'doc': 'standard deviation of the additive Gaussian noise on the table angle phi_rt', 'hint': '', 'allowed': '>= 0 rad', 'used_by': None, 'default': 0.0, 'range': (0.0, None, True, True), 'kind': 'real'},
@@ -262,7 +262,7 @@ class ControllerFields:
         default=None, metadata={'symbol': 'k_t', 'unit': 'V/(N m)', 'doc': 'gain on the measured top torque (torque_feedback)', 'allowed': '>= 0 V/(N m)'}
     )
     period: float = field(
-        default=0.0, metadata={'symbol': 'T', 'unit': 's', 'doc': 'sample period of a sampled-data controller with zero-order hold; 0 = continuous (the law inside every right-hand side)', 'allowed': '>= 0 s'}
+        default=0.0, metadata={'symbol': 'T', 'unit': 's', 'doc': 'sample period of a sampled-data controller with zero-order hold (>= 1e-06 s and at most solver.max_steps samples per run); 0 = continuous (the law inside every right-hand side)', 'allowed': '>= 0 s'}
     )
 
 

@@ -4,7 +4,7 @@
 
 use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 
-use drillcore::config::text::repr;
+use drillcore::config::text::{repr, time};
 use drillcore::model::formation::resolve;
 use drillcore::model::{
     self, ControlError, Drive, Measurement, ModelError, Recording, SampledLaw, Sensors,
@@ -153,7 +153,7 @@ impl SampledLaw for PyLaw {
                          but returned {} {} at t = {} s",
                         ty.unwrap_or_default(),
                         out.repr().map(|r| r.to_string()).unwrap_or_default(),
-                        repr(m.t)
+                        time(m.t)
                     );
                     fail(PyTypeError::new_err(message.clone()), message)
                 }
@@ -207,7 +207,7 @@ fn finished() -> PyErr {
 fn step_err(py: Python<'_>, e: &ModelError, stored: Option<PyErr>) -> PyErr {
     match (e, stored) {
         (ModelError::Control(c), Some(err)) => {
-            let note = format!("raised by the controller at simulated t = {} s", repr(c.t));
+            let note = format!("raised by the controller at simulated t = {} s", time(c.t));
             let _ = err.value(py).call_method1("add_note", (note,));
             err
         }

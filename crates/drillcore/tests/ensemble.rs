@@ -119,7 +119,9 @@ fn the_ensemble_agrees_with_the_scalar_engine_to_round_off() {
                 b.run.summary.mean_bit_speed_last_half,
             );
             let d = (u - v).abs() / u.abs();
-            // Chaotic cases (stick–slip, impacts) grow the round-off; none beyond 1e-4.
+            // Chaotic cases (stick–slip, impacts) grow the round-off; none beyond 1e-4 (7.8e-6
+            // at most here, in the debug and the release profile alike: their bits agree since
+            // issue 21 — a 1-ulp change of k_0 had moved case 15 to 1.0e-4).
             assert!(d < 1e-4, "case {i}: {u} vs {v}");
             rel.push(d);
         }

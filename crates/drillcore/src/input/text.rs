@@ -56,6 +56,17 @@ pub fn g(v: f64) -> String {
     g_prec(v, 6)
 }
 
+/// A time in a message (`t = 0 s`, `t = 1.8142161708596003 s`, `t = 1e-300 s`): [`repr`]
+/// without the `.0` of a whole number, so it reads as Rust's `{}` for the times a run meets
+/// and never as the ~300 digits `{}` writes for a tiny one.
+pub fn time(v: f64) -> String {
+    let s = repr(v);
+    match s.strip_suffix(".0") {
+        Some(whole) => whole.to_string(),
+        None => s,
+    }
+}
+
 fn strip_zeros(s: &str) -> &str {
     if s.contains('.') {
         s.trim_end_matches('0').trim_end_matches('.')
@@ -114,6 +125,15 @@ mod tests {
         ] {
             assert_eq!(repr(v), want, "{v}");
         }
+    }
+
+    #[test]
+    fn times_are_short_and_read_as_rust_writes_them() {
+        for v in [0.0, 0.25, 1.8142161708596003, 30.0, 12.5] {
+            assert_eq!(time(v), format!("{v}"));
+        }
+        assert_eq!(time(1e-300), "1e-300");
+        assert_eq!(time(-5e-324), "-5e-324");
     }
 
     #[test]

@@ -1,9 +1,10 @@
 //! Typed integration errors. Every failure during integration carries the time at which it
-//! happened. Numbers are written as Python's `repr` writes them (`1e-300`, not 300 digits).
+//! happened. Numbers are written short (`1e-300`, not 300 digits): values as Python's `repr`,
+//! times as `%.12g`.
 
 use thiserror::Error;
 
-use crate::input::text::repr;
+use crate::input::text::{repr, time};
 
 /// Why an integration could not start or could not finish.
 #[derive(Clone, Debug, Error, PartialEq)]
@@ -48,19 +49,19 @@ pub enum SolveError {
         value: f64,
     },
     /// The right-hand side (or the state after a jump) became NaN or infinite.
-    #[error("the right-hand side or state became non-finite at t = {}", repr(*.t))]
+    #[error("the right-hand side or state became non-finite at t = {}", time(*.t))]
     NonFinite {
         /// Time of the last finite state.
         t: f64,
     },
     /// A stop was requested through [`Options::cancel`](crate::integrate::Options::cancel).
-    #[error("interrupted at t = {}", repr(*.t))]
+    #[error("interrupted at t = {}", time(*.t))]
     Interrupted {
         /// Time reached.
         t: f64,
     },
     /// The step size fell below the floor (`Options::min_step`, or 10 ulp of `t`).
-    #[error("step size {h:e} too small at t = {}", repr(*.t))]
+    #[error("step size {h:e} too small at t = {}", time(*.t))]
     StepSizeTooSmall {
         /// Time of the failure.
         t: f64,
@@ -68,7 +69,7 @@ pub enum SolveError {
         h: f64,
     },
     /// The step budget `Options::max_steps` was used up.
-    #[error("step budget of {max_steps} steps used up at t = {}", repr(*.t))]
+    #[error("step budget of {max_steps} steps used up at t = {}", time(*.t))]
     TooManySteps {
         /// Time of the failure.
         t: f64,
@@ -77,7 +78,7 @@ pub enum SolveError {
     },
     /// More than `Options::zeno_events` events inside a time window of `Options::zeno_window`:
     /// the events accumulate (Zeno behaviour).
-    #[error("events accumulate at t = {}: {events} events within {window:e} s", repr(*.t))]
+    #[error("events accumulate at t = {}: {events} events within {window:e} s", time(*.t))]
     EventAccumulation {
         /// Time of the last event.
         t: f64,

@@ -41,7 +41,7 @@ impl fmt::Debug for CustomLaw {
 
 /// Why a sampled law could not produce a voltage (e.g. a Python callback raised).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("the controller failed at t = {} s: {message}", crate::input::text::repr(*.t))]
+#[error("the controller failed at t = {} s: {message}", crate::input::text::time(*.t))]
 pub struct ControlError {
     /// Simulated time of the sample, s.
     pub t: f64,

@@ -18,7 +18,7 @@ use std::sync::Arc;
 
 use crate::config::budget::{self, Keys};
 use crate::config::schema::{self, Range, VOLTAGE};
-use crate::input::text::g;
+use crate::input::text::{g, time};
 use crate::integrate::{Cancel, Integrator, Options, Stats, Termination};
 
 use super::drive::{ContinuousLaw, ControlError, CustomLaw, SampledController, SampledLaw};
@@ -458,8 +458,8 @@ impl Simulator {
                 value: t,
                 allowed: format!(
                     "in ({}, {}] s: after the current time and at most t_end",
-                    g(now),
-                    g(t_end)
+                    time(now),
+                    time(t_end)
                 ),
             });
         }
