@@ -123,7 +123,7 @@ pub enum ObserverError {
         found: String,
     },
     /// A non-finite entry.
-    #[error("observer.{name}[{index}] = {}: must be finite", crate::input::text::repr(*.value))]
+    #[error("observer.{name}[{index}] = {value}: must be finite")]
     NonFinite {
         /// Matrix name.
         name: &'static str,
