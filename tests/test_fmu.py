@@ -328,6 +328,16 @@ def test_omega_d_input_step_in_built_in_mode_equals_the_simulator(tmp_path, libr
     assert np.abs(res - plain).max() > 0.1 * (w0 - w1)
 
 
+def _simulator_table_speeds(cfg: ds.Config, t_end: float, step: float) -> np.ndarray:
+    """ds.Simulator's table speed at 0, step, 2 step, ... t_end (the communication points)."""
+    sim = ds.Simulator(cfg, recording="summary")
+    want = [sim.measurement().table_speed]
+    for k in range(round(t_end / step)):
+        sim.advance_to((k + 1) * step)
+        want.append(sim.measurement().table_speed)
+    return np.array(want)
+
+
 def test_sampled_built_in_law_on_the_sensors_equals_the_simulator(tmp_path, library):
     """external_v_c = false with the [controller] and [sensors] parameters set by the master on
     the open-loop FMU (the PI law sampled every 10 ms on a noisy, quantized table speed)
@@ -346,12 +356,8 @@ def test_sampled_built_in_law_on_the_sensors_equals_the_simulator(tmp_path, libr
     res = _built_in_in_fmpy(
         path, t_end, step, lambda t: w0, {"controller.kind": _kind_item("pi"), **changes}
     )
-    sim = ds.Simulator(cfg, recording="summary")
-    want = [sim.measurement().table_speed]
-    for k in range(round(t_end / step)):
-        sim.advance_to((k + 1) * step)
-        want.append(sim.measurement().table_speed)
-    assert np.array_equal(res, np.array(want)), np.abs(res - np.array(want)).max()
+    want = _simulator_table_speeds(cfg, t_end, step)
+    assert np.array_equal(res, want), np.abs(res - want).max()
     other = _built_in_in_fmpy(
         path,
         t_end,
@@ -373,12 +379,8 @@ def test_the_sampled_observer_lqr_built_in_equals_the_simulator(tmp_path, librar
     res = _built_in_in_fmpy(
         path, t_end, step, lambda t: w0, {"controller.kind": _kind_item("lqr_observer"), **changes}
     )
-    sim = ds.Simulator(cfg, recording="summary")
-    want = [sim.measurement().table_speed]
-    for k in range(round(t_end / step)):
-        sim.advance_to((k + 1) * step)
-        want.append(sim.measurement().table_speed)
-    assert np.array_equal(res, np.array(want)), np.abs(res - np.array(want)).max()
+    want = _simulator_table_speeds(cfg, t_end, step)
+    assert np.array_equal(res, want), np.abs(res - want).max()
 
 
 def test_a_parameter_set_by_the_master_is_the_plants(paper_fmu):
