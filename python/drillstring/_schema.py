@@ -112,6 +112,9 @@ FIELDS: tuple[dict[str, Any], ...] = (
 #: The Appendix A quantities and critical frequencies, by their names in the core.
 DERIVED_NAMES: tuple[str, ...] = ('i_a', 'i_p', 'shear_modulus', 'j', 'm', 'm_f', 'm_lat', 'k_0', 'k_tob', 'k_wob', 'k_t', 'c_h', 'c_v', 'm_a', 'k_a', 'clearance', 'r_collar', 'r_h', 'rop', 'delta_c', 'tob_cutting', 'j_drive', 'n_k_m', 'omega_axial', 'omega_torsional', 'omega_whirl', 'omega_axial_contact')
 
+#: Bit speed below which a sample counts as stuck (the core's STICK_SPEED), rad/s.
+STICK_SPEED: float = 0.1
+
 #: Summary metrics of a run: floats, then counts.
 SUMMARY_FLOATS: tuple[str, ...] = ('peak_bit_speed', 'min_bit_speed', 'stick_fraction', 'off_bottom_fraction', 'peak_lateral', 'rms_top_torque', 'peak_top_torque', 'mean_wob_last_half', 'mean_bit_speed_last_half', 'max_table_speed_deviation', 'wall_contact_fraction', 'peak_v_c', 'peak_current', 'out_of_range_fraction')
 SUMMARY_COUNTS: tuple[str, ...] = ('n_impacts', 'n_lift_offs')

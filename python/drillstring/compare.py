@@ -10,7 +10,7 @@ figure.
 The table has one row per controller (index: its label), in the order run. Its columns are the
 run summary of the core (``docs/model.md``, "Outputs"), two metrics computed here
 (``bit_speed_std_last_half``, ``peak_v_c_deviation``), the verdicts ``stick_slip``
-(``stick_fraction > 0``: the bit speed fell below 0.1 rad/s) and ``bit_bounce``
+(:func:`drillstring.result.stick_slip`, the one definition safe maps use too) and ``bit_bounce``
 (``n_lift_offs > 0``), the controller ``kind`` and a ``status``: ``"ok"``, ``"failed at t = ...
 s: ..."`` or, for a controller the installed core does not support yet, ``"not available:
 ..."`` (its metrics are then NaN).
@@ -37,6 +37,7 @@ from .config import CONTROLLER_KINDS, Config, RunConfig
 from .display import setpoint_label
 from .errors import ConfigError
 from .plot import InlineFigure, compare_figure, controller_label
+from .result import stick_slip
 
 __all__ = [
     "CONTROLLERS",
@@ -250,7 +251,7 @@ def summary_table(
             res = results[label]
             row = {m: res.summary.get(m, np.nan) for m in METRIC_UNITS}
             row.update(_extra_metrics(res))
-            row["stick_slip"] = bool(row["stick_fraction"] > 0.0)
+            row["stick_slip"] = bool(stick_slip(row["stick_fraction"], row["min_bit_speed"]))
             row["bit_bounce"] = bool(row["n_lift_offs"] > 0)
             row["kind"] = res.config.controller.kind
             row["status"] = _status(res)

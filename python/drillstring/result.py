@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from . import _schema
 from ._extras import require
 from .config import Config
 from .errors import ConfigError, FileFormatError, shorten
@@ -27,7 +28,9 @@ from .tomlio import parse_toml, regular_file_fd
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["STATE_NAMES", "STICK_SPEED", "UNITS", "Result", "failure_time", "verdicts"]
+__all__ = [
+    "STATE_NAMES", "STICK_SPEED", "UNITS", "Result", "failure_time", "stick_slip", "verdicts",
+]  # fmt: skip
 
 STATE_NAMES = (
     "r", "r_dot", "theta", "theta_dot", "phi", "phi_dot",
@@ -62,7 +65,7 @@ UNITS = {
 }
 
 #: Bit speed below which a sample counts as stuck (the core's ``STICK_SPEED``), rad/s.
-STICK_SPEED = 0.1
+STICK_SPEED: float = _schema.STICK_SPEED
 
 _EVENT_COLUMNS = ("kind", "t", "approach_velocity", "p_r", "p_theta", "rolling", "from", "to")
 _EVENT_FLOATS = ("t", "approach_velocity", "p_r", "p_theta")
@@ -336,15 +339,24 @@ class Result:
         return result_html(self)
 
 
+def stick_slip(stick_fraction: Any, min_bit_speed: Any) -> Any:
+    """The stick-slip verdict, the one definition every reader uses (:func:`verdicts`, safe
+    maps, comparisons, the gym): the bit nearly stopped (|φ̇| < :data:`STICK_SPEED` in some
+    sample, ``stick_fraction > 0``) or turned backwards faster than that between two samples
+    (``min_bit_speed < STICK_SPEED``). Scalars or arrays (NaN, a case that did not run, is no
+    stick-slip)."""
+    return (np.asarray(stick_fraction) > 0.0) | (np.asarray(min_bit_speed) < STICK_SPEED)
+
+
 def verdicts(summary: dict[str, Any]) -> dict[str, Any]:
-    """Reads a run summary: ``stick_slip`` (the bit stuck, |φ̇| < :data:`STICK_SPEED`, in some
-    sample), ``bit_bounce`` (at least one lift-off), ``n_lift_offs``, ``off_bottom_fraction``,
-    ``n_impacts`` (collar/wall impacts), ``wall_contact_fraction`` and ``drive_out_of_range``
-    (some sample left the drive's plausible envelope: |I| above the stall current or |V_c|
-    above twice the open-loop voltage, ``out_of_range_fraction`` > 0; docs/model.md, "Drive
-    envelope"). A summary saved before that metric existed reads as inside the envelope."""
+    """Reads a run summary: ``stick_slip`` (:func:`stick_slip`), ``bit_bounce`` (at least one
+    lift-off), ``n_lift_offs``, ``off_bottom_fraction``, ``n_impacts`` (collar/wall impacts),
+    ``wall_contact_fraction`` and ``drive_out_of_range`` (some sample left the drive's
+    plausible envelope: |I| above the stall current or |V_c| above twice the open-loop
+    voltage, ``out_of_range_fraction`` > 0; docs/model.md, "Drive envelope"). A summary saved
+    before that metric existed reads as inside the envelope."""
     return {
-        "stick_slip": bool(summary["stick_fraction"] > 0.0),
+        "stick_slip": bool(stick_slip(summary["stick_fraction"], summary["min_bit_speed"])),
         "bit_bounce": bool(summary["n_lift_offs"] > 0),
         "n_lift_offs": int(summary["n_lift_offs"]),
         "off_bottom_fraction": float(summary["off_bottom_fraction"]),

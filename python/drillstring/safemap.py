@@ -40,6 +40,7 @@ from .config import CONTROLLER_KINDS, Config, ControllerConfig
 from .config import _check_int as _int
 from .errors import ConfigError, ConfigTypeError, StudyError, shorten
 from .formation import Distribution, RandomLayers
+from .result import STICK_SPEED, stick_slip
 from .study import (
     STUDY_ENGINE,
     STUDY_RTOL,
@@ -76,8 +77,6 @@ __all__ = [
     "run_map",
 ]
 
-#: rad/s; the core's stick threshold (``docs/model.md``, "Outputs").
-STICK_SPEED = 0.1
 #: The paper's operating point (omega_d rad/s, F_0 N), marked on the maps.
 PAPER_POINT = (11.6, 100e3)
 #: Indicator name -> title.
@@ -291,7 +290,7 @@ def indicators(df: pd.DataFrame) -> pd.DataFrame:
     """The per-case indicators (boolean columns of :data:`INDICATORS`) of a study DataFrame."""
     return pd.DataFrame(
         {
-            "stick_slip": (df["stick_fraction"] > 0) | (df["min_bit_speed"] < STICK_SPEED),
+            "stick_slip": stick_slip(df["stick_fraction"], df["min_bit_speed"]),
             "bit_bounce": (df["n_lift_offs"] > 0).fillna(False).astype(bool),
             "wall_impact": (df["n_impacts"] > 0).fillna(False).astype(bool),
         },

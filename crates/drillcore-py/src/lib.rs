@@ -273,6 +273,7 @@ fn batch_names() -> (Vec<&'static str>, Vec<&'static str>, Vec<&'static str>) {
 #[pymodule]
 fn _drillcore(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("STICK_SPEED", model::STICK_SPEED)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(derivative, m)?)?;
     m.add_function(wrap_pyfunction!(derivatives, m)?)?;
